@@ -1,0 +1,3 @@
+//! Building blocks every drive controller needs.
+
+pub mod grid;

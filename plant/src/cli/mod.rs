@@ -1,0 +1,34 @@
+//! Command-line interface: one file per subcommand.
+
+mod motor_fit;
+mod params;
+mod simulate;
+
+use clap::{Parser, Subcommand};
+
+/// Tower crane plant with induction motor drives, offline and hardware-in-the-loop.
+#[derive(Debug, Parser)]
+#[command(name = "crane-plant", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the paper's scenario offline (both motors direct-on-line from rest).
+    Simulate(simulate::Args),
+    /// Print the effective parameter set as TOML (defaults, or a config file laid over them).
+    Params(params::Args),
+    /// Identify T-circuit parameters of an induction motor from catalog data.
+    MotorFit(motor_fit::Args),
+}
+
+/// Run the chosen subcommand.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Simulate(a) => simulate::run(a),
+        Command::Params(a) => params::run(a),
+        Command::MotorFit(a) => motor_fit::run(a),
+    }
+}

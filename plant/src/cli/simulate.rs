@@ -1,0 +1,75 @@
+//! `crane-plant simulate`: the paper's scenario offline.
+
+use crane_plant::offline::{simulate, OfflineOptions};
+use crane_plant::report::format_table;
+use std::path::PathBuf;
+
+/// Arguments of `simulate`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Simulated duration [s].
+    #[arg(long, default_value_t = 20.0)]
+    duration: f64,
+    /// Plant step [s] (overrides the config file's simulation.dt-s).
+    #[arg(long)]
+    dt: Option<f64>,
+    /// TOML parameter file laid over the defaults (see `crane-plant params`).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Write a decimated CSV trace here.
+    #[arg(long)]
+    trace: Option<PathBuf>,
+    /// Trace sample rate [Hz] (decimation of the plant step).
+    #[arg(long, default_value_t = 1000.0)]
+    trace_rate: f64,
+    /// Write the JSON report here.
+    #[arg(long)]
+    report_json: Option<PathBuf>,
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let mut params = crane_plant::config::load(a.config.as_deref())?;
+    if let Some(dt) = a.dt {
+        params.simulation.dt_s = dt;
+        crane_plant::model::validate::validate(&params)?;
+    }
+    anyhow::ensure!(
+        a.trace_rate.is_finite() && a.trace_rate > 0.0,
+        "--trace-rate {} is invalid: expected a rate in Hz > 0",
+        a.trace_rate
+    );
+    let trace_every = ((1.0 / a.trace_rate) / params.simulation.dt_s)
+        .round()
+        .max(1.0) as u64;
+    let opts = OfflineOptions {
+        duration_s: a.duration,
+        trace: a.trace.clone(),
+        trace_every,
+    };
+    let result = simulate(&params, &opts, |_| {})?;
+    let r = &result.report;
+    println!(
+        "simulated {:.3} s in {} steps of {:.1} µs: wall {:.3} s ({:.1}x real time, {:.0} ns/step)",
+        r.duration_s,
+        r.steps,
+        r.dt_s * 1e6,
+        r.wall_s,
+        r.duration_s / r.wall_s,
+        r.wall_s * 1e9 / r.steps as f64
+    );
+    print!("{}", format_table(&r.characteristics));
+    let e = &r.energy;
+    println!(
+        "energy: input {:.1} J, stored change {:.1} J, dissipated {:.1} J, residual {:.2e} (relative)",
+        e.input_j, e.stored_change_j, e.dissipated_j, e.residual_rel
+    );
+    if let (Some(p), Some(t)) = (&a.trace, &result.trace) {
+        println!("trace: {} rows -> {}", t.rows, p.display());
+    }
+    if let Some(p) = &a.report_json {
+        std::fs::write(p, serde_json::to_string_pretty(r)? + "\n")
+            .map_err(|e| anyhow::anyhow!("cannot write report {}: {e}", p.display()))?;
+        println!("report: {}", p.display());
+    }
+    Ok(())
+}

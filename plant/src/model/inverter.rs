@@ -1,0 +1,215 @@
+//! Average-value inverter stage of one drive: a voltage reference is sampled once per control
+//! period, checked, limited to what the DC link can apply (|u| ≤ U_dc/√3) and held
+//! (zero-order hold) until the next period; optionally one period late. Faults latch like a
+//! real drive's.
+
+use super::motor::Ab;
+use super::params::InverterParams;
+
+/// A stator voltage reference for one drive, as a controller sends it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct VoltageCommand {
+    /// Stator voltage reference u_α, u_β [V] (amplitude-invariant αβ frame).
+    pub voltage: Ab,
+    /// Inverter enable; false switches the inverter off and engages the brake.
+    pub enable: bool,
+    /// Acknowledge a latched fault (taken only while `enable` is false).
+    pub fault_reset: bool,
+}
+
+/// What the stage did with a command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommandOutcome {
+    /// Applied as given.
+    Applied,
+    /// Magnitude above the inverter's limit: applied clamped to the limit.
+    Clamped,
+    /// Not finite: ignored, the previous voltage is held.
+    Rejected,
+}
+
+/// Latched or current fault of a drive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Fault {
+    /// No fault.
+    #[default]
+    None,
+    /// Peak phase current above the trip level (latched until a fault reset).
+    Overcurrent,
+    /// No valid command within the command timeout (cleared by the next valid command).
+    CommandTimeout,
+}
+
+/// Operating state of the inverter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InverterStatus {
+    /// Switched off (disabled, or no controller yet): brake engaged, current decaying.
+    Off,
+    /// Modulating the held voltage; brake released.
+    Running,
+    /// Switched off by a fault: brake engaged.
+    Tripped,
+}
+
+/// State of one inverter stage.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InverterStage {
+    limit: f64,
+    delay: bool,
+    trip_current: f64,
+    off_resistance: f64,
+    held: VoltageCommand,
+    delayed: VoltageCommand,
+    fault: Fault,
+    clamped: bool,
+}
+
+impl InverterStage {
+    /// A stage that starts switched off.
+    pub fn new(p: &InverterParams) -> Self {
+        Self {
+            limit: p.voltage_limit(),
+            delay: p.one_period_delay,
+            trip_current: p.overcurrent_trip_a,
+            off_resistance: p.off_state_resistance_ohm,
+            held: VoltageCommand::default(),
+            delayed: VoltageCommand::default(),
+            fault: Fault::None,
+            clamped: false,
+        }
+    }
+
+    /// Largest voltage magnitude it applies [V].
+    pub fn voltage_limit(&self) -> f64 {
+        self.limit
+    }
+
+    /// Take the command of a new control period.
+    pub fn apply(&mut self, cmd: VoltageCommand) -> CommandOutcome {
+        let [ua, ub] = cmd.voltage;
+        if !(ua.is_finite() && ub.is_finite()) {
+            return CommandOutcome::Rejected;
+        }
+        let mag = ua.hypot(ub);
+        let (checked, outcome) = if mag > self.limit {
+            let k = self.limit / mag;
+            (
+                VoltageCommand {
+                    voltage: [ua * k, ub * k],
+                    ..cmd
+                },
+                CommandOutcome::Clamped,
+            )
+        } else {
+            (cmd, CommandOutcome::Applied)
+        };
+        let effective = if self.delay {
+            std::mem::replace(&mut self.delayed, checked)
+        } else {
+            checked
+        };
+        self.take(effective);
+        self.clamped = outcome == CommandOutcome::Clamped;
+        outcome
+    }
+
+    fn take(&mut self, cmd: VoltageCommand) {
+        match self.fault {
+            Fault::Overcurrent if !cmd.enable && cmd.fault_reset => self.fault = Fault::None,
+            Fault::CommandTimeout => self.fault = Fault::None,
+            _ => {}
+        }
+        self.held = cmd;
+    }
+
+    /// Switch off with a fault (e.g. command timeout from the server).
+    pub fn trip(&mut self, fault: Fault) {
+        if self.fault != Fault::Overcurrent {
+            self.fault = fault;
+        }
+    }
+
+    /// Trip on over-current if the peak phase current exceeds the trip level. Returns true when
+    /// it tripped now.
+    pub fn check_current(&mut self, i1: Ab) -> bool {
+        if self.fault != Fault::Overcurrent && i1[0].hypot(i1[1]) > self.trip_current {
+            self.fault = Fault::Overcurrent;
+            return true;
+        }
+        false
+    }
+
+    /// Operating state.
+    pub fn status(&self) -> InverterStatus {
+        if self.fault != Fault::None {
+            InverterStatus::Tripped
+        } else if self.held.enable {
+            InverterStatus::Running
+        } else {
+            InverterStatus::Off
+        }
+    }
+
+    /// Current fault.
+    pub fn fault(&self) -> Fault {
+        self.fault
+    }
+
+    /// Whether the last command was clamped to the voltage limit.
+    pub fn limit_active(&self) -> bool {
+        self.clamped
+    }
+
+    /// Whether the holding brake is engaged (the inverter is not running).
+    pub fn brake_engaged(&self) -> bool {
+        self.status() != InverterStatus::Running
+    }
+
+    /// The voltage the stage applies over the current step, as a function of the stator current
+    /// (it depends on the current only while switched off).
+    #[inline(always)]
+    pub fn output(&self) -> StageOutput {
+        if self.status() == InverterStatus::Running {
+            StageOutput::Voltage(self.held.voltage)
+        } else {
+            StageOutput::Off {
+                resistance: self.off_resistance,
+                limit: self.limit,
+            }
+        }
+    }
+}
+
+/// What the stage applies to the stator terminals during a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StageOutput {
+    /// A held voltage vector [V].
+    Voltage(Ab),
+    /// Switched off: freewheeling into the DC link, modelled as u = −R_off·i1 limited to the
+    /// DC-link voltage.
+    Off {
+        /// R_off [Ω].
+        resistance: f64,
+        /// |u| limit [V].
+        limit: f64,
+    },
+}
+
+impl StageOutput {
+    /// Terminal voltage for stator current `i1`.
+    #[inline(always)]
+    pub fn voltage(&self, i1: Ab) -> Ab {
+        match *self {
+            StageOutput::Voltage(u) => u,
+            StageOutput::Off { resistance, limit } => {
+                let u = [-resistance * i1[0], -resistance * i1[1]];
+                let mag = u[0].hypot(u[1]);
+                if mag > limit {
+                    [u[0] * limit / mag, u[1] * limit / mag]
+                } else {
+                    u
+                }
+            }
+        }
+    }
+}

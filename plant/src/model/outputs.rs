@@ -1,0 +1,130 @@
+//! Derived quantities of the current plant state: what a drive measures, what the simulation
+//! knows, and the energy balance.
+
+use super::mechanics::{sway_along_boom, sway_perpendicular, sway_total};
+use super::motor::{Ab, InductionMachine};
+use super::plant::Plant;
+use super::state::{idx, rotor_flux, stator_current, DriveId, DOF};
+
+/// One drive at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DriveOutputs {
+    /// Stator current i1 (α, β) [A].
+    pub stator_current: Ab,
+    /// Rotor flux linkage ψ2 (α, β) [Wb].
+    pub rotor_flux: Ab,
+    /// Terminal voltage applied by the inverter (α, β) [V].
+    pub voltage: Ab,
+    /// Electromagnetic torque [N·m].
+    pub torque_nm: f64,
+    /// Electrical input power (3/2)·u·i [W].
+    pub power_w: f64,
+    /// Mechanical rotor angle [rad] (unwrapped).
+    pub rotor_angle_rad: f64,
+    /// Mechanical rotor speed [rad/s].
+    pub rotor_speed_rad_s: f64,
+}
+
+/// The crane at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CraneOutputs {
+    /// Coordinates α, φ, ψ, x, z, β.
+    pub q: [f64; DOF],
+    /// Their rates.
+    pub v: [f64; DOF],
+    /// Sway along the boom (z − x)/H [rad].
+    pub sway_along_rad: f64,
+    /// Sway perpendicular to the boom x(φ − ψ)/H [rad].
+    pub sway_perpendicular_rad: f64,
+    /// Total sway angle ϑ, paper eq. (1) [rad].
+    pub sway_total_rad: f64,
+    /// Elastic-viscous rope force C3(rβ−z) + b3(rβ̇−ż) [N].
+    pub rope_force_n: f64,
+    /// Elastic-viscous tower (slewing drive) torque C1(α−φ) + b1(α̇−φ̇) [N·m].
+    pub tower_torque_nm: f64,
+}
+
+/// Energy bookkeeping since the initial state [J].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EnergyBalance {
+    /// Electrical energy into both motors (negative while they feed back).
+    pub input_j: f64,
+    /// Work of external disturbances on the crane.
+    pub external_j: f64,
+    /// Change of stored energy (kinetic + potential + magnetic).
+    pub stored_change_j: f64,
+    /// Copper, damping, friction, gear and brake losses.
+    pub dissipated_j: f64,
+    /// input + external − stored change − dissipated.
+    pub residual_j: f64,
+}
+
+impl EnergyBalance {
+    /// |residual| relative to the energy that went in (or to the largest term).
+    pub fn residual_rel(&self) -> f64 {
+        let scale = (self.input_j.abs() + self.external_j.abs())
+            .max(self.stored_change_j.abs())
+            .max(self.dissipated_j.abs());
+        if scale > 0.0 {
+            self.residual_j / scale
+        } else {
+            0.0
+        }
+    }
+}
+
+impl Plant {
+    /// Outputs of one drive.
+    pub fn drive_outputs(&self, d: DriveId) -> DriveOutputs {
+        let y = self.state();
+        let drive = &self.model().drives[d.index()];
+        let (i1, psi2) = (stator_current(y, d), rotor_flux(y, d));
+        let u = self.applied_voltage(d);
+        let c = d.coordinate();
+        DriveOutputs {
+            stator_current: i1,
+            rotor_flux: psi2,
+            voltage: u,
+            torque_nm: drive.machine.torque(i1, psi2),
+            power_w: InductionMachine::input_power(u, i1),
+            rotor_angle_rad: drive.train.ratio * y[c],
+            rotor_speed_rad_s: drive.train.ratio * y[idx::RATE + c],
+        }
+    }
+
+    /// Outputs of the crane.
+    pub fn crane_outputs(&self) -> CraneOutputs {
+        let y = self.state();
+        let q: [f64; DOF] = std::array::from_fn(|i| y[i]);
+        let v: [f64; DOF] = std::array::from_fn(|i| y[idx::RATE + i]);
+        let mech = &self.model().mech;
+        CraneOutputs {
+            q,
+            v,
+            sway_along_rad: sway_along_boom(&q, mech.h),
+            sway_perpendicular_rad: sway_perpendicular(&q, mech.h),
+            sway_total_rad: sway_total(&q, mech.h),
+            rope_force_n: mech.rope_force(&q, &v),
+            tower_torque_nm: mech.tower_torque(&q, &v),
+        }
+    }
+
+    /// Energy balance since the initial state.
+    pub fn energy_balance(&self) -> EnergyBalance {
+        let (y, y0) = (self.state(), self.initial_state());
+        let acc = |i: usize| y[i] - y0[i];
+        let input_j = acc(idx::E_IN_SLEW) + acc(idx::E_IN_DERRICK);
+        let external_j = acc(idx::E_EXTERNAL);
+        let dissipated_j =
+            acc(idx::E_COPPER) + acc(idx::E_DAMPING) + acc(idx::E_FRICTION) + acc(idx::E_DRIVE);
+        let model = self.model();
+        let stored_change_j = model.stored_energy(y) - model.stored_energy(y0);
+        EnergyBalance {
+            input_j,
+            external_j,
+            stored_change_j,
+            dissipated_j,
+            residual_j: input_j + external_j - stored_change_j - dissipated_j,
+        }
+    }
+}

@@ -1,0 +1,266 @@
+//! Plant parameters: the paper's crane and the identified motors as defaults, every field
+//! overridable from TOML (kebab-case keys with the unit in the name).
+
+use super::identification::default_motor;
+use super::motor::MotorParams;
+use serde::{Deserialize, Serialize};
+
+/// Everything that defines a plant run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct PlantParams {
+    /// Step sizes.
+    pub simulation: SimulationParams,
+    /// Mechanical parameters of the crane (paper, Fig. 1).
+    pub crane: CraneParams,
+    /// Slewing resistance M2 and trolley travel resistance W.
+    pub resistance: ResistanceParams,
+    /// Slewing drive: motor, gear, brake, inverter.
+    pub slewing_drive: DriveParams,
+    /// Derricking (trolley) drive: motor, gear, brake, inverter.
+    pub derricking_drive: DriveParams,
+    /// Built-in grid source used by `simulate` (direct-on-line start).
+    pub grid: GridParams,
+}
+
+/// Fixed-step settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct SimulationParams {
+    /// Plant integration step [s] (RK4).
+    pub dt_s: f64,
+    /// Control period [s]: voltage commands are sampled and held (zero-order hold) over it.
+    /// Must be an integer multiple of `dt-s`.
+    pub control_period_s: f64,
+}
+
+impl Default for SimulationParams {
+    fn default() -> Self {
+        Self {
+            dt_s: 50e-6,
+            control_period_s: 100e-6,
+        }
+    }
+}
+
+impl SimulationParams {
+    /// Plant steps per control period (valid after validation).
+    pub fn steps_per_period(&self) -> u32 {
+        (self.control_period_s / self.dt_s).round() as u32
+    }
+}
+
+/// Crane mechanics (paper, "Dynamical analysis"; derricking ratio named u3, η3 here).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct CraneParams {
+    /// Load mass m [kg].
+    pub load_mass_kg: f64,
+    /// Trolley mass m3 [kg].
+    pub trolley_mass_kg: f64,
+    /// Slewing drive inertia reduced to the crane axis I1 [kg·m²] (includes the motor rotor).
+    pub slewing_drive_inertia_kgm2: f64,
+    /// Slewing part (tower top + jib) inertia I2 [kg·m²].
+    pub slewing_part_inertia_kgm2: f64,
+    /// Derricking drive inertia reduced to the drum I3 [kg·m²] (includes the motor rotor).
+    pub derricking_drive_inertia_kgm2: f64,
+    /// Torsional stiffness of the slewing drive reduced to the crane axis C1 [N·m/rad].
+    pub slewing_stiffness_nm_per_rad: f64,
+    /// Torsional damping of the slewing drive b1 [N·m·s/rad].
+    pub slewing_damping_nms_per_rad: f64,
+    /// Derricking rope stiffness C3 [N/m].
+    pub rope_stiffness_n_per_m: f64,
+    /// Derricking rope damping b3 [N·s/m].
+    pub rope_damping_ns_per_m: f64,
+    /// Drum radius r [m].
+    pub drum_radius_m: f64,
+    /// Suspension (hoist rope) length H [m], constant.
+    pub suspension_length_m: f64,
+    /// Gravitational acceleration g [m/s²].
+    pub gravity_m_per_s2: f64,
+    /// Initial outreach x0 = z0 [m] (not given by the paper).
+    pub initial_outreach_m: f64,
+}
+
+impl Default for CraneParams {
+    fn default() -> Self {
+        Self {
+            load_mass_kg: 5000.0,
+            trolley_mass_kg: 300.0,
+            slewing_drive_inertia_kgm2: 168_346.0,
+            slewing_part_inertia_kgm2: 5.5e6,
+            derricking_drive_inertia_kgm2: 30.0,
+            slewing_stiffness_nm_per_rad: 3.28e6,
+            slewing_damping_nms_per_rad: 1.25e5,
+            rope_stiffness_n_per_m: 1.36e5,
+            rope_damping_ns_per_m: 2.5e4,
+            drum_radius_m: 0.15,
+            suspension_length_m: 10.0,
+            gravity_m_per_s2: 9.81,
+            initial_outreach_m: 15.0,
+        }
+    }
+}
+
+/// Resistances of slewing and trolley travel: Coulomb friction, regularised as
+/// `F = F0·tanh(v / v_s)` (see `docs/model.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct ResistanceParams {
+    /// Slewing resistance torque M2 [N·m] at the crane axis.
+    pub slewing_torque_nm: f64,
+    /// Speed scale of the slewing friction regularisation [rad/s].
+    pub slewing_speed_scale_rad_per_s: f64,
+    /// Trolley travel resistance W [N].
+    pub trolley_force_n: f64,
+    /// Speed scale of the trolley friction regularisation [m/s].
+    pub trolley_speed_scale_m_per_s: f64,
+}
+
+impl Default for ResistanceParams {
+    fn default() -> Self {
+        Self {
+            slewing_torque_nm: 20_100.0,
+            slewing_speed_scale_rad_per_s: 1e-3,
+            trolley_force_n: 5500.0,
+            trolley_speed_scale_m_per_s: 2e-3,
+        }
+    }
+}
+
+/// One drive: induction motor, gear, holding brake and inverter.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct DriveParams {
+    /// Gear ratio u (motor speed / load-side speed).
+    pub gear_ratio: f64,
+    /// Gear efficiency η, applied in the direction of power flow.
+    pub gear_efficiency: f64,
+    /// Power scale [W] over which the efficiency switches between η (motoring) and 1/η
+    /// (power flowing back): η_eff = η^tanh(P/P_s).
+    pub efficiency_power_scale_w: f64,
+    /// Holding brake torque capacity at the motor shaft [N·m].
+    pub brake_torque_nm: f64,
+    /// Speed scale of the brake's friction regularisation, at the motor shaft [rad/s].
+    pub brake_speed_scale_rad_per_s: f64,
+    /// Induction motor circuit parameters (default: MTH 112-6 fitted from catalog data).
+    pub motor: MotorParams,
+    /// Inverter stage.
+    pub inverter: InverterParams,
+}
+
+impl DriveParams {
+    /// The slewing drive of the paper (u1 = 1429, η1 = 0.8).
+    pub fn slewing() -> Self {
+        Self {
+            gear_ratio: 1429.0,
+            gear_efficiency: 0.8,
+            ..Self::derricking()
+        }
+    }
+
+    /// The derricking drive of the paper (u3 = 17, η3 = 0.71).
+    pub fn derricking() -> Self {
+        Self {
+            gear_ratio: 17.0,
+            gear_efficiency: 0.71,
+            efficiency_power_scale_w: 45.0,
+            brake_torque_nm: 95.0,
+            brake_speed_scale_rad_per_s: 0.1,
+            motor: default_motor(),
+            inverter: InverterParams::default(),
+        }
+    }
+}
+
+impl Default for DriveParams {
+    fn default() -> Self {
+        Self::derricking()
+    }
+}
+
+/// Average-value inverter stage.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct InverterParams {
+    /// DC-link voltage [V]; the stator voltage vector is limited to |u| ≤ U_dc/√3 (linear
+    /// space-vector modulation).
+    pub dc_link_voltage_v: f64,
+    /// Apply each command one control period late (models a controller's computation delay).
+    pub one_period_delay: bool,
+    /// Over-current trip level: peak phase current |i1| [A] (latched fault). The default lets
+    /// the paper's direct-on-line inrush through.
+    pub overcurrent_trip_a: f64,
+    /// Equivalent resistance [Ω] seen by the stator while the inverter is off (freewheeling
+    /// diodes into the DC link): the stator current decays with τ ≈ σL1 / (R1 + R_off).
+    pub off_state_resistance_ohm: f64,
+}
+
+impl Default for InverterParams {
+    fn default() -> Self {
+        Self {
+            dc_link_voltage_v: 560.0,
+            one_period_delay: false,
+            overcurrent_trip_a: 120.0,
+            off_state_resistance_ohm: 10.0,
+        }
+    }
+}
+
+impl InverterParams {
+    /// Largest stator voltage vector magnitude the inverter can apply [V].
+    pub fn voltage_limit(&self) -> f64 {
+        self.dc_link_voltage_v / 3f64.sqrt()
+    }
+}
+
+/// The grid source of the direct-on-line start: u_α = U_m cos ωt, u_β = ±U_m sin ωt.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct GridParams {
+    /// Line-to-line voltage, rms [V] (star winding: U_m = √2·U_line/√3).
+    pub line_voltage_v: f64,
+    /// Frequency [Hz].
+    pub frequency_hz: f64,
+    /// Phase sequence of the slewing motor: +1 or −1 (−1 reverses the motor).
+    pub slewing_direction: f64,
+    /// Phase sequence of the derricking motor: +1 (trolley outward) or −1 (inward).
+    pub derricking_direction: f64,
+}
+
+impl Default for GridParams {
+    fn default() -> Self {
+        Self {
+            line_voltage_v: 380.0,
+            frequency_hz: 50.0,
+            slewing_direction: 1.0,
+            derricking_direction: 1.0,
+        }
+    }
+}
+
+impl GridParams {
+    /// Phase voltage amplitude U_m [V].
+    pub fn amplitude(&self) -> f64 {
+        crane_controller_sdk::control::grid::phase_amplitude(self.line_voltage_v)
+    }
+
+    /// Angular frequency ω1 [rad/s].
+    pub fn omega(&self) -> f64 {
+        2.0 * std::f64::consts::PI * self.frequency_hz
+    }
+}
+
+impl Default for PlantParams {
+    /// The paper's crane with the identified MTH 112-6 motors (the built-in defaults).
+    fn default() -> Self {
+        Self {
+            simulation: SimulationParams::default(),
+            crane: CraneParams::default(),
+            resistance: ResistanceParams::default(),
+            slewing_drive: DriveParams::slewing(),
+            derricking_drive: DriveParams::derricking(),
+            grid: GridParams::default(),
+        }
+    }
+}

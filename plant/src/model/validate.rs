@@ -1,0 +1,274 @@
+//! Parameter validation: every field in its physical range, and a step size that the explicit
+//! RK4 integrator can take stably.
+
+use super::motor::InductionMachine;
+use super::params::{DriveParams, PlantParams};
+use std::f64::consts::PI;
+
+/// RK4 is stable for h·|λ| below ≈ 2.78 on the real axis and ≈ 2.83 on the imaginary axis; the
+/// plant refuses steps above this fraction of the estimated fastest mode.
+pub const STABILITY_MARGIN: f64 = 2.5;
+
+/// Why a parameter set is refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    /// A field is outside its physical range (or not finite).
+    #[error("{field} = {value} is invalid: expected {expected}")]
+    OutOfRange {
+        /// Dotted TOML path of the field, e.g. `crane.load-mass-kg`.
+        field: String,
+        /// The value given.
+        value: f64,
+        /// What the field must be.
+        expected: &'static str,
+    },
+    /// The control period is not a whole number of plant steps.
+    #[error(
+        "simulation.control-period-s = {control_period_s} is not an integer multiple of \
+         simulation.dt-s = {dt_s}"
+    )]
+    ControlPeriodNotMultiple {
+        /// Control period [s].
+        control_period_s: f64,
+        /// Plant step [s].
+        dt_s: f64,
+    },
+    /// The step is too large for the fastest mode of the model.
+    #[error(
+        "simulation.dt-s = {dt_s} is above the RK4 stability limit ≈ {max_stable_dt_s:.3e} s \
+         set by {limited_by}"
+    )]
+    StepTooLarge {
+        /// Plant step [s].
+        dt_s: f64,
+        /// Largest stable step estimated [s].
+        max_stable_dt_s: f64,
+        /// The mode that limits it.
+        limited_by: String,
+    },
+}
+
+struct Check {
+    first: Option<ParamError>,
+}
+
+impl Check {
+    fn field(&mut self, field: String, value: f64, ok: bool, expected: &'static str) {
+        if self.first.is_none() && !(value.is_finite() && ok) {
+            self.first = Some(ParamError::OutOfRange {
+                field,
+                value,
+                expected,
+            });
+        }
+    }
+    fn positive(&mut self, prefix: &str, name: &str, value: f64) {
+        self.field(
+            format!("{prefix}{name}"),
+            value,
+            value > 0.0,
+            "a finite number > 0",
+        );
+    }
+    fn non_negative(&mut self, prefix: &str, name: &str, value: f64) {
+        self.field(
+            format!("{prefix}{name}"),
+            value,
+            value >= 0.0,
+            "a finite number >= 0",
+        );
+    }
+}
+
+fn check_drive(c: &mut Check, prefix: &str, d: &DriveParams) {
+    c.positive(prefix, "gear-ratio", d.gear_ratio);
+    let eta = d.gear_efficiency;
+    c.field(
+        format!("{prefix}gear-efficiency"),
+        eta,
+        eta > 0.0 && eta <= 1.0,
+        "in (0, 1]",
+    );
+    c.positive(
+        prefix,
+        "efficiency-power-scale-w",
+        d.efficiency_power_scale_w,
+    );
+    c.non_negative(prefix, "brake-torque-nm", d.brake_torque_nm);
+    c.positive(
+        prefix,
+        "brake-speed-scale-rad-per-s",
+        d.brake_speed_scale_rad_per_s,
+    );
+    let m = &d.motor;
+    let mp = format!("{prefix}motor.");
+    c.field(
+        format!("{mp}pole-pairs"),
+        f64::from(m.pole_pairs),
+        m.pole_pairs >= 1,
+        "an integer >= 1",
+    );
+    c.positive(&mp, "stator-resistance-ohm", m.stator_resistance_ohm);
+    c.positive(&mp, "rotor-resistance-ohm", m.rotor_resistance_ohm);
+    c.positive(
+        &mp,
+        "stator-leakage-inductance-h",
+        m.stator_leakage_inductance_h,
+    );
+    c.positive(
+        &mp,
+        "rotor-leakage-inductance-h",
+        m.rotor_leakage_inductance_h,
+    );
+    c.positive(&mp, "mutual-inductance-h", m.mutual_inductance_h);
+    let ip = format!("{prefix}inverter.");
+    c.positive(&ip, "dc-link-voltage-v", d.inverter.dc_link_voltage_v);
+    c.positive(&ip, "overcurrent-trip-a", d.inverter.overcurrent_trip_a);
+    c.non_negative(
+        &ip,
+        "off-state-resistance-ohm",
+        d.inverter.off_state_resistance_ohm,
+    );
+}
+
+/// Check ranges, the control period and the step's stability.
+pub fn validate(p: &PlantParams) -> Result<(), ParamError> {
+    let mut c = Check { first: None };
+    let s = &p.simulation;
+    c.positive("simulation.", "dt-s", s.dt_s);
+    c.positive("simulation.", "control-period-s", s.control_period_s);
+    let k = &p.crane;
+    let cp = "crane.";
+    c.positive(cp, "load-mass-kg", k.load_mass_kg);
+    c.positive(cp, "trolley-mass-kg", k.trolley_mass_kg);
+    c.positive(
+        cp,
+        "slewing-drive-inertia-kgm2",
+        k.slewing_drive_inertia_kgm2,
+    );
+    c.positive(cp, "slewing-part-inertia-kgm2", k.slewing_part_inertia_kgm2);
+    c.positive(
+        cp,
+        "derricking-drive-inertia-kgm2",
+        k.derricking_drive_inertia_kgm2,
+    );
+    c.non_negative(
+        cp,
+        "slewing-stiffness-nm-per-rad",
+        k.slewing_stiffness_nm_per_rad,
+    );
+    c.non_negative(
+        cp,
+        "slewing-damping-nms-per-rad",
+        k.slewing_damping_nms_per_rad,
+    );
+    c.non_negative(cp, "rope-stiffness-n-per-m", k.rope_stiffness_n_per_m);
+    c.non_negative(cp, "rope-damping-ns-per-m", k.rope_damping_ns_per_m);
+    c.positive(cp, "drum-radius-m", k.drum_radius_m);
+    c.positive(cp, "suspension-length-m", k.suspension_length_m);
+    c.non_negative(cp, "gravity-m-per-s2", k.gravity_m_per_s2);
+    c.positive(cp, "initial-outreach-m", k.initial_outreach_m);
+    let r = &p.resistance;
+    c.non_negative("resistance.", "slewing-torque-nm", r.slewing_torque_nm);
+    c.positive(
+        "resistance.",
+        "slewing-speed-scale-rad-per-s",
+        r.slewing_speed_scale_rad_per_s,
+    );
+    c.non_negative("resistance.", "trolley-force-n", r.trolley_force_n);
+    c.positive(
+        "resistance.",
+        "trolley-speed-scale-m-per-s",
+        r.trolley_speed_scale_m_per_s,
+    );
+    check_drive(&mut c, "slewing-drive.", &p.slewing_drive);
+    check_drive(&mut c, "derricking-drive.", &p.derricking_drive);
+    let g = &p.grid;
+    c.non_negative("grid.", "line-voltage-v", g.line_voltage_v);
+    c.positive("grid.", "frequency-hz", g.frequency_hz);
+    for (name, v) in [
+        ("grid.slewing-direction", g.slewing_direction),
+        ("grid.derricking-direction", g.derricking_direction),
+    ] {
+        c.field(name.into(), v, v == 1.0 || v == -1.0, "+1 or -1");
+    }
+    if let Some(e) = c.first {
+        return Err(e);
+    }
+    let n = s.control_period_s / s.dt_s;
+    if (n - n.round()).abs() > 1e-9 * n || n.round() < 1.0 {
+        return Err(ParamError::ControlPeriodNotMultiple {
+            control_period_s: s.control_period_s,
+            dt_s: s.dt_s,
+        });
+    }
+    let (rate, limited_by) = fastest_mode(p);
+    let max_stable_dt_s = STABILITY_MARGIN / rate;
+    if s.dt_s > max_stable_dt_s {
+        return Err(ParamError::StepTooLarge {
+            dt_s: s.dt_s,
+            max_stable_dt_s,
+            limited_by,
+        });
+    }
+    Ok(())
+}
+
+/// Estimated magnitude [1/s] of the fastest eigenvalue of the linearised model and its name.
+/// A conservative bound per subsystem, not an exact eigen-analysis.
+pub fn fastest_mode(p: &PlantParams) -> (f64, String) {
+    let k = &p.crane;
+    let r = &p.resistance;
+    let mut modes: Vec<(f64, String)> = Vec::new();
+    for (name, d, inertia) in [
+        ("slewing", &p.slewing_drive, k.slewing_drive_inertia_kgm2),
+        (
+            "derricking",
+            &p.derricking_drive,
+            k.derricking_drive_inertia_kgm2,
+        ),
+    ] {
+        let m = InductionMachine::new(&d.motor);
+        let r_off = d.inverter.off_state_resistance_ohm;
+        let electrical =
+            (m.r1 + r_off + m.kr * m.kr * m.r2) / m.sigma_l1 + m.r2 / m.l2 + m.p * 2.0 * PI * 100.0;
+        modes.push((electrical, format!("the {name} motor's stator transient")));
+        // Peak torque at standstill for the gear-efficiency and brake regularisations.
+        let (breakdown, _) = m.breakdown(p.grid.amplitude() / 2f64.sqrt(), 2.0 * PI * 50.0);
+        let m_peak = 3.0 * breakdown.max(d.brake_torque_nm);
+        let eta = d.gear_efficiency;
+        let u2 = d.gear_ratio * d.gear_ratio;
+        let gear = u2 * m_peak * m_peak * (-eta.ln()) / (eta * d.efficiency_power_scale_w);
+        let brake = u2 * d.brake_torque_nm / (eta * d.brake_speed_scale_rad_per_s);
+        modes.push((
+            gear / inertia,
+            format!("the {name} gear efficiency regularisation"),
+        ));
+        modes.push((brake / inertia, format!("the {name} brake regularisation")));
+    }
+    let m3 = k.trolley_mass_kg;
+    let rr = k.drum_radius_m * k.drum_radius_m;
+    let trolley = (r.trolley_force_n / r.trolley_speed_scale_m_per_s + k.rope_damping_ns_per_m)
+        / m3
+        + k.rope_damping_ns_per_m * rr / k.derricking_drive_inertia_kgm2;
+    modes.push((trolley, "the trolley resistance and rope damping".into()));
+    let slew = (r.slewing_torque_nm / r.slewing_speed_scale_rad_per_s
+        + k.slewing_damping_nms_per_rad)
+        / k.slewing_part_inertia_kgm2
+        + k.slewing_damping_nms_per_rad / k.slewing_drive_inertia_kgm2;
+    modes.push((slew, "the slewing resistance and drive damping".into()));
+    let rope =
+        (k.rope_stiffness_n_per_m * (1.0 / m3 + rr / k.derricking_drive_inertia_kgm2)).sqrt();
+    modes.push((rope, "the rope elasticity".into()));
+    let tower = (k.slewing_stiffness_nm_per_rad
+        * (1.0 / k.slewing_drive_inertia_kgm2 + 1.0 / k.slewing_part_inertia_kgm2))
+        .sqrt();
+    modes.push((tower, "the slewing drive elasticity".into()));
+    let pendulum =
+        (k.gravity_m_per_s2 / k.suspension_length_m * (1.0 + k.load_mass_kg / m3)).sqrt();
+    modes.push((pendulum, "the load pendulum".into()));
+    modes
+        .into_iter()
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .expect("modes is not empty")
+}

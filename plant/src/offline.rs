@@ -1,0 +1,136 @@
+//! Offline runs: the paper's direct-on-line start, as fast as the machine allows.
+
+use crate::model::params::GridParams;
+use crate::model::{DriveId, Plant, PlantParams, VoltageCommand};
+use crate::report::{sample, CharacteristicsAccumulator, RunReport};
+use crate::trace::{row, TraceError, TraceRecorder, TraceSummary};
+use crane_controller_sdk::control::grid::grid_voltage;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// The built-in grid source: both motors direct-on-line, sampled once per control period and
+/// passed through the same inverter stage as a controller's command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridSource {
+    amplitude: f64,
+    omega: f64,
+    directions: [f64; 2],
+}
+
+impl GridSource {
+    /// From the `[grid]` parameters.
+    pub fn new(g: &GridParams) -> Self {
+        Self {
+            amplitude: g.amplitude(),
+            omega: g.omega(),
+            directions: [g.slewing_direction, g.derricking_direction],
+        }
+    }
+
+    /// Commands for the control period starting at `t_s`.
+    pub fn commands(&self, t_s: f64) -> [VoltageCommand; 2] {
+        DriveId::ALL.map(|d| VoltageCommand {
+            voltage: grid_voltage(t_s, self.amplitude, self.omega, self.directions[d.index()]),
+            enable: true,
+            fault_reset: false,
+        })
+    }
+}
+
+/// Options of an offline run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OfflineOptions {
+    /// Simulated duration [s].
+    pub duration_s: f64,
+    /// CSV trace file, if any.
+    pub trace: Option<PathBuf>,
+    /// Trace every n-th plant step.
+    pub trace_every: u64,
+}
+
+/// Why an offline run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulateError {
+    /// Parameters refused.
+    #[error(transparent)]
+    Params(#[from] crate::model::ParamError),
+    /// The duration is not a positive finite number.
+    #[error("duration = {0} s is invalid: expected a finite number > 0")]
+    Duration(f64),
+    /// Writing the trace failed.
+    #[error(transparent)]
+    Trace(#[from] TraceError),
+}
+
+/// Result of an offline run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OfflineResult {
+    /// The report.
+    pub report: RunReport,
+    /// The final plant state.
+    pub plant: Plant,
+    /// The trace written, if any.
+    pub trace: Option<TraceSummary>,
+}
+
+/// Number of plant steps for a duration.
+pub fn steps_for(duration_s: f64, dt_s: f64) -> u64 {
+    (duration_s / dt_s).round() as u64
+}
+
+/// Run the direct-on-line scenario. `progress` is called now and then with the fraction done.
+pub fn simulate(
+    params: &PlantParams,
+    opts: &OfflineOptions,
+    mut progress: impl FnMut(f64),
+) -> Result<OfflineResult, SimulateError> {
+    if !(opts.duration_s.is_finite() && opts.duration_s > 0.0) {
+        return Err(SimulateError::Duration(opts.duration_s));
+    }
+    let mut plant = Plant::new(params)?;
+    let source = GridSource::new(&params.grid);
+    let steps = steps_for(opts.duration_s, plant.dt());
+    let mut trace = opts
+        .trace
+        .as_deref()
+        .map(|p| TraceRecorder::create(p, 4096))
+        .transpose()?;
+    let every = opts.trace_every.max(1);
+    let mut table = CharacteristicsAccumulator::default();
+    let progress_every = (steps / 200).max(1);
+    let start = Instant::now();
+    if let Some(t) = trace.as_mut() {
+        t.push_blocking(row(&plant));
+    }
+    for k in 0..steps {
+        if plant.at_control_boundary() {
+            plant.apply_commands(source.commands(plant.time()));
+        }
+        plant.step();
+        table.add(&sample(&plant));
+        if let Some(t) = trace.as_mut() {
+            if (k + 1) % every == 0 {
+                t.push_blocking(row(&plant));
+            }
+        }
+        if k % progress_every == 0 {
+            progress(k as f64 / steps as f64);
+        }
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    progress(1.0);
+    let trace = trace.map(TraceRecorder::finish).transpose()?;
+    let report = RunReport {
+        duration_s: plant.time(),
+        dt_s: plant.dt(),
+        steps,
+        wall_s,
+        characteristics: table.finish(),
+        energy: plant.energy_balance().into(),
+    };
+    Ok(OfflineResult {
+        report,
+        plant,
+        trace,
+    })
+}

@@ -1,0 +1,100 @@
+//! Run reports: the paper's Table 1 characteristics and the energy balance, as JSON and text.
+
+pub mod characteristics;
+
+pub use characteristics::{Characteristics, CharacteristicsAccumulator, Sample};
+
+use crate::model::state::idx;
+use crate::model::{DriveId, EnergyBalance, Plant};
+use serde::{Deserialize, Serialize};
+
+/// Energy section of a report [J].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct EnergyReport {
+    /// Electrical energy into both motors.
+    pub input_j: f64,
+    /// Work of external disturbances.
+    pub external_j: f64,
+    /// Change of stored (kinetic + potential + magnetic) energy.
+    pub stored_change_j: f64,
+    /// All losses.
+    pub dissipated_j: f64,
+    /// Residual of the balance relative to the input.
+    pub residual_rel: f64,
+}
+
+impl From<EnergyBalance> for EnergyReport {
+    fn from(e: EnergyBalance) -> Self {
+        Self {
+            input_j: e.input_j,
+            external_j: e.external_j,
+            stored_change_j: e.stored_change_j,
+            dissipated_j: e.dissipated_j,
+            residual_rel: e.residual_rel(),
+        }
+    }
+}
+
+/// The JSON report of an offline or HIL run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunReport {
+    /// Simulated duration [s].
+    pub duration_s: f64,
+    /// Plant step [s].
+    pub dt_s: f64,
+    /// Plant steps taken.
+    pub steps: u64,
+    /// Wall-clock time of the run [s].
+    pub wall_s: f64,
+    /// Table 1.
+    pub characteristics: Characteristics,
+    /// Energy balance.
+    pub energy: EnergyReport,
+}
+
+/// The Table 1 sample of the plant's current state.
+pub fn sample(plant: &Plant) -> Sample {
+    let y = plant.state();
+    let crane = plant.crane_outputs();
+    let slew = plant.drive_outputs(DriveId::Slewing);
+    let derrick = plant.drive_outputs(DriveId::Derricking);
+    let r = plant.params().crane.drum_radius_m;
+    Sample {
+        sway_along_rad: crane.sway_along_rad,
+        sway_perpendicular_rad: crane.sway_perpendicular_rad,
+        rope_elongation_m: r * y[idx::BETA] - y[idx::Z],
+        tower_twist_rad: y[idx::ALPHA] - y[idx::PHI],
+        derrick_torque_nm: derrick.torque_nm,
+        slew_torque_nm: slew.torque_nm,
+        rope_force_n: crane.rope_force_n,
+        tower_torque_nm: crane.tower_torque_nm,
+        derrick_power_w: derrick.power_w,
+        slew_power_w: slew.power_w,
+    }
+}
+
+/// Table 1 beside the paper's values, as aligned text.
+pub fn format_table(c: &Characteristics) -> String {
+    let mut out = format!(
+        "{:<44} {:>5} {:>14} {:>12}\n",
+        "Table 1 characteristic", "unit", "this model", "paper"
+    );
+    for ((label, unit, v), paper) in characteristics::table_rows(c)
+        .iter()
+        .zip(characteristics::PAPER_TABLE_1)
+    {
+        out.push_str(&format!(
+            "{label:<44} {unit:>5} {:>14} {paper:>12}\n",
+            fmt_num(*v)
+        ));
+    }
+    out
+}
+
+fn fmt_num(v: f64) -> String {
+    if v.abs() >= 100.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.4}")
+    }
+}
