@@ -63,7 +63,7 @@ pub fn params_from_toml(text: &str, origin: &Path) -> Result<PlantParams, Config
     merge(&mut base, over);
     let params: PlantParams = base
         .try_into()
-        .map_err(|e: toml::de::Error| parse(e.to_string()))?;
+        .map_err(|e: toml::de::Error| parse(e.to_string().trim().replace('\n', " ")))?;
     validate(&params).map_err(|source| ConfigError::Invalid {
         path: origin.to_path_buf(),
         source,

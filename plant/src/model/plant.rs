@@ -131,6 +131,21 @@ impl Model {
     }
 }
 
+/// Below this magnitude a state is set to zero. Currents and speeds that decay exponentially
+/// (inverter off, brake engaged) would otherwise reach subnormal floats, which make arithmetic
+/// 20× slower: fatal for a real-time loop. 1e-100 is far below any physical resolution, and
+/// products of up to three such values stay normal.
+const FLUSH_TO_ZERO: f64 = 1e-100;
+
+#[inline(always)]
+fn flush_tiny(y: &mut StateVector) {
+    for v in y.iter_mut() {
+        if v.abs() < FLUSH_TO_ZERO {
+            *v = 0.0;
+        }
+    }
+}
+
 /// The running plant: model, state, inverter stages and the step counter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plant {
@@ -282,6 +297,7 @@ impl Plant {
         let inputs = self.step_inputs();
         let model = &self.model;
         rk4_step(&mut self.y, self.dt, |y| model.derivative(y, &inputs));
+        flush_tiny(&mut self.y);
         self.step_index += 1;
         for d in DriveId::ALL {
             let i1 = stator_current(&self.y, d);

@@ -1,0 +1,85 @@
+//! Configuration files: laid over the defaults, bad input refused with the field's name.
+
+use crane_plant::config::{params_from_toml, to_toml, ConfigError};
+use crane_plant::model::PlantParams;
+use std::path::Path;
+
+fn load(text: &str) -> Result<PlantParams, ConfigError> {
+    params_from_toml(text, Path::new("test.toml"))
+}
+
+fn message(text: &str) -> String {
+    load(text).expect_err("refused").to_string()
+}
+
+#[test]
+fn a_partial_table_keeps_the_other_defaults_of_that_drive() {
+    let p = load("[slewing-drive]\nbrake-torque-nm = 80.0\n").unwrap();
+    assert_eq!(p.slewing_drive.brake_torque_nm, 80.0);
+    assert_eq!(
+        p.slewing_drive.gear_ratio, 1429.0,
+        "slewing keeps its own gear ratio"
+    );
+    assert_eq!(p.derricking_drive.gear_ratio, 17.0);
+}
+
+#[test]
+fn printed_parameters_load_back_to_the_same_set() {
+    let d = PlantParams::default();
+    assert_eq!(load(&to_toml(&d)).unwrap(), d);
+}
+
+#[test]
+fn unknown_key_is_refused_by_name() {
+    let m = message("[crane]\nload-mass = 5000.0\n");
+    assert!(m.contains("load-mass"), "{m}");
+    let m = message("[cran]\nload-mass-kg = 1.0\n");
+    assert!(m.contains("cran"), "{m}");
+}
+
+#[test]
+fn negative_mass_is_refused_by_name() {
+    let m = message("[crane]\nload-mass-kg = -5000.0\n");
+    assert!(
+        m.contains("crane.load-mass-kg") && m.contains("-5000"),
+        "{m}"
+    );
+}
+
+#[test]
+fn nan_is_refused_by_name() {
+    let m = message("[derricking-drive.motor]\nrotor-resistance-ohm = nan\n");
+    assert!(
+        m.contains("derricking-drive.motor.rotor-resistance-ohm"),
+        "{m}"
+    );
+}
+
+#[test]
+fn wrong_type_is_refused_by_name() {
+    let m = message("[simulation]\ndt-s = \"fast\"\n");
+    assert!(m.contains("dt-s") || m.contains("invalid type"), "{m}");
+}
+
+#[test]
+fn step_above_the_stability_limit_is_refused() {
+    let m = message("[simulation]\ndt-s = 1e-3\ncontrol-period-s = 1e-3\n");
+    assert!(
+        m.contains("simulation.dt-s") && m.contains("stability"),
+        "{m}"
+    );
+    // The default step is well inside the limit.
+    assert!(load("").is_ok());
+}
+
+#[test]
+fn control_period_must_be_a_multiple_of_the_step() {
+    let m = message("[simulation]\ncontrol-period-s = 7.5e-5\n");
+    assert!(m.contains("control-period-s"), "{m}");
+}
+
+#[test]
+fn malformed_toml_is_refused_with_the_file() {
+    let m = message("[crane\nload-mass-kg = 1");
+    assert!(m.contains("test.toml"), "{m}");
+}
