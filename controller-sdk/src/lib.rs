@@ -1,4 +1,53 @@
-//! crane-controller-sdk: the wire contract of crane-hil and what a controller author links.
+//! # crane-controller-sdk
+//!
+//! What a controller of the crane-hil plant links against: the wire contract (`wire`), a
+//! connection to a plant instance over iceoryx2 zero-copy shared memory, a [`Controller`]
+//! trait with a runner that does the loop, and the building blocks of drive control
+//! (Clarke/Park transforms, PI with anti-windup, ramps).
+//!
+//! Terminal 1 runs the plant, terminal 2 the controller:
+//!
+//! ```text
+//! crane-plant serve --instance demo --clock lockstep
+//! cargo run --release --bin my-controller
+//! ```
+//!
+//! A complete controller: direct-on-line grid voltage on both drives.
+//!
+//! ```no_run
+//! use crane_controller_sdk::prelude::*;
+//! use crane_controller_sdk::control::grid::{grid_voltage, phase_amplitude};
+//!
+//! struct DirectOnLine;
+//!
+//! impl Controller for DirectOnLine {
+//!     fn step(&mut self, state: &PlantState) -> DriveCommands {
+//!         let omega = 2.0 * std::f64::consts::PI * 50.0;
+//!         let [ua, ub] = grid_voltage(state.sim_time_s, phase_amplitude(380.0), omega, 1.0);
+//!         DriveCommands {
+//!             slewing: DriveCommand::enabled(ua, ub),
+//!             derricking: DriveCommand::enabled(ua, ub),
+//!         }
+//!     }
+//! }
+//!
+//! fn main() -> Result<(), RunError> {
+//!     let mut opts = RunOptions::new("demo");
+//!     opts.until_sim_time_s = Some(20.0);
+//!     let summary = run(&mut DirectOnLine, &opts)?;
+//!     println!("{}", summary.timing_line());
+//!     Ok(())
+//! }
+//! ```
 #![warn(missing_docs)]
 
+pub mod clock;
+pub mod connection;
 pub mod control;
+pub mod controller;
+pub mod error;
+pub mod prelude;
+pub mod wire;
+
+pub use connection::PlantConnection;
+pub use controller::Controller;

@@ -7,4 +7,6 @@ pub mod config;
 pub mod model;
 pub mod offline;
 pub mod report;
+pub mod rt;
+pub mod server;
 pub mod trace;

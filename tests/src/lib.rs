@@ -1,1 +1,219 @@
-//! placeholder
+//! Harness of the multi-process tests: real plant and controller processes, each test on its
+//! own iceoryx2 instance (prefix + root path), children reaped and shared memory removed.
+
+use crane_controller_sdk::prelude::*;
+use std::path::PathBuf;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// Directory of the workspace's release (or debug) binaries, next to the test executable.
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    // target/<profile>/deps/<test> → target/<profile>
+    exe.parent()
+        .and_then(|d| d.parent())
+        .expect("target dir")
+        .to_path_buf()
+}
+
+/// Path of a workspace binary; panics with the build command if it is missing.
+pub fn bin(name: &str) -> PathBuf {
+    let p = bin_dir().join(name);
+    assert!(
+        p.exists(),
+        "{} is missing: build the workspace first (cargo build --release --workspace)",
+        p.display()
+    );
+    p
+}
+
+/// One test's iceoryx2 instance and the processes it started. Dropping it kills and reaps the
+/// children and removes the instance's shared memory and files.
+pub struct Instance {
+    /// Instance name.
+    pub name: String,
+    // Multi-process tests run one at a time: plant and controller each busy-wait on a core,
+    // and this machine has two.
+    _serial: std::sync::MutexGuard<'static, ()>,
+    children: Vec<(String, Child, PathBuf)>,
+    /// Scratch directory for traces and reports.
+    pub dir: PathBuf,
+}
+
+impl Instance {
+    /// A fresh instance named after the test.
+    pub fn new(test: &str) -> Self {
+        static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let serial = SERIAL
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        let mut name = format!("t{}-{}", std::process::id(), test.replace('_', "-"));
+        name.truncate(40);
+        let _ = crane_controller_sdk::wire::remove_instance_files(&name);
+        let dir = std::env::temp_dir().join(format!("crane-hil-test-{name}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        Self {
+            name,
+            _serial: serial,
+            children: Vec::new(),
+            dir,
+        }
+    }
+
+    /// A path in the scratch directory.
+    pub fn path(&self, file: &str) -> PathBuf {
+        self.dir.join(file)
+    }
+
+    /// Start `crane-plant serve --instance NAME ARGS...`.
+    pub fn spawn_plant(&mut self, args: &[&str]) -> usize {
+        let mut cmd = Command::new(bin("crane-plant"));
+        cmd.arg("serve")
+            .arg("--instance")
+            .arg(&self.name)
+            .args(args);
+        self.spawn("plant", cmd)
+    }
+
+    /// Start an example controller binary with `--instance NAME ARGS...`.
+    pub fn spawn_controller(&mut self, binary: &str, args: &[&str]) -> usize {
+        let mut cmd = Command::new(bin(binary));
+        cmd.arg("--instance").arg(&self.name).args(args);
+        self.spawn(binary, cmd)
+    }
+
+    /// Start any command as a child of this instance.
+    /// Output goes to files in the scratch directory (a pipe nobody reads could block it).
+    pub fn spawn(&mut self, label: &str, mut cmd: Command) -> usize {
+        let k = self.children.len();
+        let base = self.dir.join(format!("{k}-{label}"));
+        let file = |ext: &str| std::fs::File::create(base.with_extension(ext)).expect("log file");
+        cmd.stdout(Stdio::from(file("out")))
+            .stderr(Stdio::from(file("err")))
+            .stdin(Stdio::null());
+        let child = cmd
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {label}: {e}"));
+        self.children.push((label.to_string(), child, base));
+        k
+    }
+
+    /// Process id of a child.
+    pub fn pid(&self, k: usize) -> u32 {
+        self.children[k].1.id()
+    }
+
+    /// SIGKILL a child and reap it.
+    pub fn kill(&mut self, k: usize) {
+        let child = &mut self.children[k].1;
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+
+    /// Send SIGTERM to a child (it should stop cleanly).
+    pub fn terminate(&mut self, k: usize) {
+        // SAFETY: kill(2) with a pid of our own child and a valid signal number.
+        unsafe {
+            libc::kill(self.children[k].1.id() as libc::pid_t, libc::SIGTERM);
+        }
+    }
+
+    /// Wait for a child to end within `timeout` and take its output; kills it on timeout.
+    pub fn wait(&mut self, k: usize, timeout: Duration) -> Output {
+        let start = Instant::now();
+        loop {
+            let (label, child, base) = &mut self.children[k];
+            match child.try_wait().expect("try_wait") {
+                Some(_) => break,
+                None if start.elapsed() > timeout => {
+                    let _ = child.kill();
+                    let out = take_output(child, base);
+                    panic!(
+                        "{label} did not end within {timeout:?}\nstdout:\n{}\nstderr:\n{}",
+                        String::from_utf8_lossy(&out.stdout),
+                        String::from_utf8_lossy(&out.stderr)
+                    );
+                }
+                None => std::thread::sleep(Duration::from_millis(5)),
+            }
+        }
+        let (_, child, base) = &mut self.children[k];
+        take_output(child, base)
+    }
+
+    /// Whether a child is still running.
+    pub fn running(&mut self, k: usize) -> bool {
+        self.children[k].1.try_wait().expect("try_wait").is_none()
+    }
+
+    /// Connect as an observer, retrying until the plant is up (at most `timeout`).
+    pub fn observer(&self, timeout: Duration) -> PlantConnection {
+        self.connect(Role::Observer, timeout)
+    }
+
+    /// Connect from the test process, retrying until the plant is up.
+    pub fn connect(&self, role: Role, timeout: Duration) -> PlantConnection {
+        let start = Instant::now();
+        loop {
+            let opts = ConnectOptions {
+                role,
+                connect_timeout: Duration::from_millis(500),
+            };
+            match PlantConnection::connect(&self.name, &opts) {
+                Ok(c) => return c,
+                Err(e) if start.elapsed() > timeout => panic!("cannot connect: {e}"),
+                Err(_) => std::thread::sleep(Duration::from_millis(20)),
+            }
+        }
+    }
+}
+
+fn take_output(child: &mut Child, base: &std::path::Path) -> Output {
+    let status = child.wait().expect("wait");
+    let read = |ext: &str| std::fs::read(base.with_extension(ext)).unwrap_or_default();
+    Output {
+        status,
+        stdout: read("out"),
+        stderr: read("err"),
+    }
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        for (_, child, _) in &mut self.children {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+        let _ = crane_controller_sdk::wire::remove_instance_files(&self.name);
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// Receive states until `pred` holds or `timeout` passes; returns the matching state.
+pub fn wait_for_state(
+    conn: &PlantConnection,
+    timeout: Duration,
+    mut pred: impl FnMut(&PlantState) -> bool,
+) -> Option<PlantState> {
+    let start = Instant::now();
+    while start.elapsed() < timeout {
+        if let Ok(Some(s)) = conn.try_receive() {
+            if pred(&s) {
+                return Some(s);
+            }
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    None
+}
+
+/// stdout of an output as text.
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// stderr of an output as text.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}

@@ -1,3 +1,6 @@
 //! Building blocks every drive controller needs.
 
 pub mod grid;
+pub mod pi;
+pub mod ramp;
+pub mod transforms;

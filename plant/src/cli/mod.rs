@@ -2,6 +2,7 @@
 
 mod motor_fit;
 mod params;
+mod serve;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -20,6 +21,8 @@ enum Command {
     Simulate(simulate::Args),
     /// Print the effective parameter set as TOML (defaults, or a config file laid over them).
     Params(params::Args),
+    /// Serve the plant to an external controller over iceoryx2 (HIL).
+    Serve(serve::Args),
     /// Identify T-circuit parameters of an induction motor from catalog data.
     MotorFit(motor_fit::Args),
 }
@@ -30,5 +33,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(a) => simulate::run(a),
         Command::Params(a) => params::run(a),
         Command::MotorFit(a) => motor_fit::run(a),
+        Command::Serve(a) => serve::run(a),
     }
 }

@@ -10,6 +10,7 @@ pub mod motor;
 pub mod outputs;
 pub mod params;
 pub mod plant;
+pub mod sensors;
 pub mod state;
 pub mod validate;
 

@@ -143,6 +143,10 @@ pub struct DriveParams {
     pub brake_torque_nm: f64,
     /// Speed scale of the brake's friction regularisation, at the motor shaft [rad/s].
     pub brake_speed_scale_rad_per_s: f64,
+    /// Encoder counts per motor revolution after quadrature (0 = ideal, no quantisation).
+    pub encoder_counts_per_rev: u32,
+    /// Window of the encoder's speed estimate [s] (a whole number of control periods).
+    pub encoder_speed_window_s: f64,
     /// Induction motor circuit parameters (default: MTH 112-6 fitted from catalog data).
     pub motor: MotorParams,
     /// Inverter stage.
@@ -167,6 +171,8 @@ impl DriveParams {
             efficiency_power_scale_w: 45.0,
             brake_torque_nm: 95.0,
             brake_speed_scale_rad_per_s: 0.1,
+            encoder_counts_per_rev: 8192,
+            encoder_speed_window_s: 1e-3,
             motor: default_motor(),
             inverter: InverterParams::default(),
         }

@@ -100,6 +100,7 @@ fn check_drive(c: &mut Check, prefix: &str, d: &DriveParams) {
         "brake-speed-scale-rad-per-s",
         d.brake_speed_scale_rad_per_s,
     );
+    c.positive(prefix, "encoder-speed-window-s", d.encoder_speed_window_s);
     let m = &d.motor;
     let mp = format!("{prefix}motor.");
     c.field(
@@ -201,6 +202,21 @@ pub fn validate(p: &PlantParams) -> Result<(), ParamError> {
             control_period_s: s.control_period_s,
             dt_s: s.dt_s,
         });
+    }
+    for (name, d) in [
+        ("slewing-drive", &p.slewing_drive),
+        ("derricking-drive", &p.derricking_drive),
+    ] {
+        let periods = d.encoder_speed_window_s / s.control_period_s;
+        if (periods - periods.round()).abs() > 1e-6 * periods
+            || !(1.0..=(super::sensors::MAX_WINDOW - 1) as f64).contains(&periods.round())
+        {
+            return Err(ParamError::OutOfRange {
+                field: format!("{name}.encoder-speed-window-s"),
+                value: d.encoder_speed_window_s,
+                expected: "1 to 63 whole control periods",
+            });
+        }
     }
     let (rate, limited_by) = fastest_mode(p);
     let max_stable_dt_s = STABILITY_MARGIN / rate;

@@ -1,0 +1,60 @@
+//! Direct-on-line: grid voltage (380 V, 50 Hz) on both drives from the first state, the paper's
+//! start through the HIL path.
+
+use clap::Parser;
+use crane_controller_sdk::control::grid::{grid_voltage, phase_amplitude};
+use crane_controller_sdk::prelude::*;
+use crane_examples::{run_and_report, CommonArgs};
+
+/// Direct-on-line start of both drives.
+#[derive(Debug, Parser)]
+struct Args {
+    #[command(flatten)]
+    common: CommonArgs,
+    /// Grid line voltage, rms [V].
+    #[arg(long, default_value_t = 380.0)]
+    line_voltage: f64,
+    /// Grid frequency [Hz].
+    #[arg(long, default_value_t = 50.0)]
+    frequency: f64,
+    /// Phase sequence of the slewing motor (+1 / -1).
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    slewing_direction: f64,
+    /// Phase sequence of the derricking motor (+1 outward / -1 inward).
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    derricking_direction: f64,
+}
+
+struct DirectOnLine {
+    amplitude: f64,
+    omega: f64,
+    directions: [f64; 2],
+}
+
+impl Controller for DirectOnLine {
+    fn step(&mut self, state: &PlantState) -> DriveCommands {
+        let u = |dir| {
+            let [a, b] = grid_voltage(state.sim_time_s, self.amplitude, self.omega, dir);
+            DriveCommand::enabled(a, b)
+        };
+        DriveCommands {
+            slewing: u(self.directions[0]),
+            derricking: u(self.directions[1]),
+        }
+    }
+}
+
+fn main() -> std::process::ExitCode {
+    crane_examples::exit_code(real_main())
+}
+
+fn real_main() -> anyhow::Result<()> {
+    let a = Args::parse();
+    let mut c = DirectOnLine {
+        amplitude: phase_amplitude(a.line_voltage),
+        omega: 2.0 * std::f64::consts::PI * a.frequency,
+        directions: [a.slewing_direction, a.derricking_direction],
+    };
+    run_and_report(&mut c, &a.common)?;
+    Ok(())
+}

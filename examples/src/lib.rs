@@ -1,0 +1,84 @@
+//! Shared pieces of the example controllers: the common command-line options.
+
+use crane_controller_sdk::prelude::*;
+use std::time::Duration;
+
+/// Options every example controller takes.
+#[derive(Debug, Clone, clap::Args)]
+pub struct CommonArgs {
+    /// Plant instance to connect to.
+    #[arg(long, default_value = crane_controller_sdk::wire::DEFAULT_INSTANCE)]
+    pub instance: String,
+    /// Stop after this simulated time [s] (default: until Ctrl-C or the plant stops).
+    #[arg(long)]
+    pub until: Option<f64>,
+    /// Stop after this many control periods.
+    #[arg(long)]
+    pub periods: Option<u64>,
+    /// The plant is declared gone after this long without a state [ms].
+    #[arg(long, default_value_t = 2000)]
+    pub state_timeout_ms: u64,
+    /// How long to wait for the plant at connect [ms].
+    #[arg(long, default_value_t = 5000)]
+    pub connect_timeout_ms: u64,
+    /// Print the run summary as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl CommonArgs {
+    /// Runner options from these arguments.
+    pub fn run_options(&self) -> RunOptions {
+        let mut o = RunOptions::new(&self.instance);
+        o.until_sim_time_s = self.until;
+        o.max_periods = self.periods;
+        o.state_timeout = Duration::from_millis(self.state_timeout_ms);
+        o.connect.connect_timeout = Duration::from_millis(self.connect_timeout_ms);
+        o
+    }
+}
+
+/// Connect, run and print the summary; a plant that stops at the end of its duration is a
+/// normal end.
+pub fn run_and_report<C: Controller>(
+    controller: &mut C,
+    args: &CommonArgs,
+) -> anyhow::Result<RunSummary> {
+    let opts = args.run_options();
+    let conn = PlantConnection::connect(&opts.instance, &opts.connect)?;
+    let result = crane_controller_sdk::controller::run_on(&conn, controller, &opts);
+    let summary = match result {
+        Ok(s) => s,
+        Err(RunError::Receive(ReceiveError::PlantGone { waited, .. })) => {
+            eprintln!("plant stopped publishing (no state for {waited:?}); ending");
+            return Err(anyhow::anyhow!("plant gone after {waited:?}"));
+        }
+        Err(e) => return Err(e.into()),
+    };
+    if args.json {
+        let st = summary.last_state.unwrap_or_default();
+        println!(
+            "{{\"periods\":{},\"missed_periods\":{},\"last_period\":{},\"sim_time_s\":{},\"response_p50_ns\":{},\"response_p99_ns\":{}}}",
+            summary.periods,
+            summary.missed_periods,
+            st.period_index,
+            st.sim_time_s,
+            summary.response_ns.value_at_quantile(0.5),
+            summary.response_ns.value_at_quantile(0.99)
+        );
+    } else {
+        eprintln!("{:?}: {}", summary.reason, summary.timing_line());
+    }
+    Ok(summary)
+}
+
+/// Exit code of an example's `main`: errors printed on one line, no backtrace noise.
+pub fn exit_code(result: anyhow::Result<()>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::from(1)
+        }
+    }
+}

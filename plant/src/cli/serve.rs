@@ -1,0 +1,122 @@
+//! `crane-plant serve`: the HIL server.
+
+use crane_plant::server::{serve, ClockKind, ServeOptions, WaitKind};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Arguments of `serve`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Instance name: its own iceoryx2 prefix and root path (/tmp/crane-hil/NAME).
+    #[arg(long, default_value = crane_controller_sdk::wire::DEFAULT_INSTANCE)]
+    instance: String,
+    /// lockstep: wait for each command (deterministic); realtime: wall-clock paced.
+    #[arg(long, value_enum, default_value_t = ClockKind::Lockstep)]
+    clock: ClockKind,
+    /// How to wait for commands: busy-poll or sleep on the command event.
+    #[arg(long, value_enum, default_value_t = WaitKind::Spin)]
+    wait: WaitKind,
+    /// Stop after this simulated time [s] (default: run until Ctrl-C / SIGTERM).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// TOML parameter file laid over the defaults.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// A drive trips when it had no valid command for this long [ms].
+    #[arg(long, default_value_t = 100.0)]
+    command_timeout_ms: f64,
+    /// Realtime: part of the control period the plant waits for its command (0..0.95).
+    #[arg(long, default_value_t = 0.5)]
+    command_window: f64,
+    /// Write a decimated CSV trace here.
+    #[arg(long)]
+    trace: Option<PathBuf>,
+    /// Trace sample rate [Hz].
+    #[arg(long, default_value_t = 1000.0)]
+    trace_rate: f64,
+    /// Write the JSON report here.
+    #[arg(long)]
+    report_json: Option<PathBuf>,
+    /// Realtime: ask for SCHED_FIFO at this priority and lock memory (needs privileges).
+    #[arg(long)]
+    rt_priority: Option<i32>,
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let params = crane_plant::config::load(a.config.as_deref())?;
+    anyhow::ensure!(
+        a.command_timeout_ms.is_finite() && a.command_timeout_ms > 0.0,
+        "--command-timeout-ms {} is invalid: expected a time in ms > 0",
+        a.command_timeout_ms
+    );
+    anyhow::ensure!(
+        (0.0..=0.95).contains(&a.command_window),
+        "--command-window {} is invalid: expected a fraction in 0..0.95",
+        a.command_window
+    );
+    anyhow::ensure!(
+        a.trace_rate.is_finite() && a.trace_rate > 0.0,
+        "--trace-rate {} is invalid: expected a rate in Hz > 0",
+        a.trace_rate
+    );
+    let mut opts = ServeOptions::new(&a.instance);
+    opts.clock = a.clock;
+    opts.wait = a.wait;
+    opts.duration_s = a.duration;
+    opts.command_timeout = Duration::from_secs_f64(a.command_timeout_ms / 1000.0);
+    opts.realtime.command_window = a.command_window;
+    opts.trace = a.trace.clone();
+    opts.trace_every = ((1.0 / a.trace_rate) / params.simulation.dt_s)
+        .round()
+        .max(1.0) as u64;
+    if a.clock == ClockKind::Realtime {
+        let rt = crane_plant::rt::setup_realtime(a.rt_priority);
+        eprintln!(
+            "crane-plant: memory locked: {}, SCHED_FIFO: {:?}",
+            rt.memory_locked, rt.fifo_priority
+        );
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))?;
+    let instance = a.instance.clone();
+    let report = serve(&params, &opts, stop, || {
+        eprintln!(
+            "crane-plant: serving instance {instance:?} ({:?}, wait {:?}); Ctrl-C stops",
+            opts.clock, opts.wait
+        );
+    })?;
+    let r = &report.run;
+    println!(
+        "served {:.3} s simulated in {} steps, wall {:.3} s",
+        r.duration_s, r.steps, r.wall_s
+    );
+    let c = &report.counters;
+    println!(
+        "commands: {} received, {} on time, {} late, {} stale, {} missing, {} rejected, {} clamped; {} timeouts, {} overruns",
+        c.commands_received,
+        c.commands_on_time,
+        c.late_commands,
+        c.stale_commands,
+        c.missing_commands,
+        c.rejected_commands,
+        c.clamped_commands,
+        c.command_timeouts,
+        c.deadline_overruns
+    );
+    if let Some(l) = &report.wakeup_latency_ns {
+        println!(
+            "wake-up latency: p50 {} ns, p99 {} ns, p99.9 {} ns, max {} ns",
+            l.p50_ns, l.p99_ns, l.p999_ns, l.max_ns
+        );
+    }
+    print!("{}", crane_plant::report::format_table(&r.characteristics));
+    if let Some(p) = &a.report_json {
+        std::fs::write(p, serde_json::to_string_pretty(&report)? + "\n")
+            .map_err(|e| anyhow::anyhow!("cannot write report {}: {e}", p.display()))?;
+        println!("report: {}", p.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,72 @@
+//! OS-specific real-time helpers, all `unsafe` of the plant in one place: absolute-deadline
+//! sleeping on CLOCK_MONOTONIC, memory locking and real-time scheduling (both best effort).
+
+use std::time::Duration;
+
+pub use crane_controller_sdk::clock::monotonic_ns;
+
+/// Sleep until CLOCK_MONOTONIC reaches `deadline_ns` (absolute: no drift from the work done
+/// between deadlines). Returns early only on a signal.
+pub fn sleep_until_ns(deadline_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
+    };
+    // SAFETY: `ts` is a valid timespec; the remaining-time pointer may be null with
+    // TIMER_ABSTIME. EINTR just returns early, which the caller's spin phase absorbs.
+    unsafe {
+        libc::clock_nanosleep(
+            libc::CLOCK_MONOTONIC,
+            libc::TIMER_ABSTIME,
+            &ts,
+            std::ptr::null_mut(),
+        );
+    }
+}
+
+/// Sleep until `spin_ns` before the deadline, then busy-wait to it: microsecond accuracy
+/// without burning the core for the whole period. Returns the time reached [ns].
+pub fn wait_until_ns(deadline_ns: u64, spin_ns: u64) -> u64 {
+    let now = monotonic_ns();
+    if deadline_ns > now + spin_ns {
+        sleep_until_ns(deadline_ns - spin_ns);
+    }
+    loop {
+        let now = monotonic_ns();
+        if now >= deadline_ns {
+            return now;
+        }
+        std::hint::spin_loop();
+    }
+}
+
+/// What the real-time setup achieved.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RtSetup {
+    /// `mlockall` succeeded (no page faults on the hot path).
+    pub memory_locked: bool,
+    /// SCHED_FIFO was granted.
+    pub fifo_priority: Option<i32>,
+}
+
+/// Lock memory and ask for SCHED_FIFO at `priority`; both need privileges and are skipped
+/// silently (reported in the result) without them.
+pub fn setup_realtime(priority: Option<i32>) -> RtSetup {
+    // SAFETY: mlockall only takes flags; failure is reported through the return value.
+    let memory_locked = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0;
+    let fifo_priority = priority.and_then(|p| {
+        let param = libc::sched_param { sched_priority: p };
+        // SAFETY: pid 0 is this thread; `param` is a valid sched_param for the call's duration.
+        let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+        (rc == 0).then_some(p)
+    });
+    RtSetup {
+        memory_locked,
+        fifo_priority,
+    }
+}
+
+/// A `Duration` in nanoseconds, saturating.
+pub fn ns(d: Duration) -> u64 {
+    d.as_nanos().min(u128::from(u64::MAX)) as u64
+}

@@ -1,0 +1,78 @@
+//! Lockstep: publish the state of period k, wait for the command answering k, apply it, advance.
+//! Deterministic: the trajectory depends only on the commands, never on timing.
+
+use super::ports::PortsError;
+use super::session::Session;
+use super::WaitKind;
+use std::time::Duration;
+
+/// How often the waiting plant refreshes connections (late subscribers get the current state)
+/// and cleans dead nodes (so a restarted controller can take over) [ns].
+const HOUSEKEEPING_NS: u64 = 5_000_000;
+
+/// Run until stopped. Before the first command the plant waits indefinitely at period 0. When
+/// commands stop for the command timeout, the drives trip and the plant, orphaned, runs on at
+/// real-time pace (one period per control period of wall time) until a controller answers
+/// again; then lockstep resumes.
+pub fn run(s: &mut Session, wait: WaitKind) -> Result<(), PortsError> {
+    let period_ns = (s.plant.params().simulation.control_period_s * 1e9).round() as u64;
+    let mut orphan_deadline: Option<u64> = None;
+    let mut housekeeping_at = s.now();
+    while !s.should_stop() {
+        let state = s.publish_state()?;
+        let k = state.period_index;
+        let published_at = s.now();
+        let give_up_at = match orphan_deadline {
+            Some(d) => d,
+            None => published_at.saturating_add(s.timeout_ns()),
+        };
+        let mut spins: u32 = 0;
+        let got = loop {
+            if let Some(cmd) = s.ports.next_command()? {
+                s.counters.commands_received += 1;
+                if cmd.answers_period == k {
+                    break Some(cmd);
+                }
+                s.counters.stale_commands += 1;
+                continue;
+            }
+            spins = spins.wrapping_add(1);
+            if wait == WaitKind::Event || spins % 256 == 1 {
+                let now = s.now();
+                if s.interrupted() {
+                    return Ok(());
+                }
+                if now >= housekeeping_at {
+                    s.ports.refresh_connections();
+                    // Listing nodes costs tens of µs: only while no controller answers.
+                    if orphan_deadline.is_some() || now - published_at > HOUSEKEEPING_NS {
+                        s.ports.clean_dead_nodes();
+                    }
+                    housekeeping_at = now + HOUSEKEEPING_NS;
+                }
+                if s.controller_seen() && now >= give_up_at {
+                    break None;
+                }
+            }
+            match (wait, orphan_deadline) {
+                (WaitKind::Spin, _) | (WaitKind::Event, Some(_)) => std::hint::spin_loop(),
+                (WaitKind::Event, None) => s.ports.wait_command_event(Duration::from_millis(1))?,
+            }
+        };
+        let now = s.now();
+        match got {
+            Some(cmd) => {
+                s.counters.commands_on_time += 1;
+                s.apply(&cmd, now);
+                orphan_deadline = None;
+            }
+            None => {
+                s.counters.missing_commands += 1;
+                orphan_deadline = Some(give_up_at.max(now.saturating_sub(period_ns)) + period_ns);
+            }
+        }
+        s.check_timeouts(now);
+        s.advance_period();
+    }
+    Ok(())
+}

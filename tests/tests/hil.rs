@@ -1,0 +1,296 @@
+//! The HIL path with real processes: plant (`crane-plant serve`) and controllers on one
+//! iceoryx2 instance per test.
+
+use crane_controller_sdk::prelude::*;
+use crane_controller_sdk::wire::plant_to_controller::{command_flags, fault, status};
+use crane_hil_tests::{bin, stderr, stdout, wait_for_state, Instance};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+const LONG: Duration = Duration::from_secs(60);
+
+fn json(path: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).expect("valid JSON report")
+}
+
+#[test]
+fn lockstep_dol_through_the_hil_path_reproduces_simulate_bit_for_bit() {
+    let mut inst = Instance::new("dol-bitwise");
+    let (sim_trace, sim_report) = (inst.path("sim.csv"), inst.path("sim.json"));
+    let (hil_trace, hil_report) = (inst.path("hil.csv"), inst.path("hil.json"));
+    let sim = Command::new(bin("crane-plant"))
+        .args(["simulate", "--duration", "1.0", "--trace-rate", "20000"])
+        .arg("--trace")
+        .arg(&sim_trace)
+        .arg("--report-json")
+        .arg(&sim_report)
+        .output()
+        .expect("simulate runs");
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+
+    let plant = inst.spawn_plant(&[
+        "--duration",
+        "1.0",
+        "--trace-rate",
+        "20000",
+        "--trace",
+        hil_trace.to_str().unwrap(),
+        "--report-json",
+        hil_report.to_str().unwrap(),
+    ]);
+    let ctrl = inst.spawn_controller("dol-controller", &[]);
+    let c = inst.wait(ctrl, LONG);
+    assert!(c.status.success(), "controller: {}", stderr(&c));
+    let p = inst.wait(plant, LONG);
+    assert!(p.status.success(), "plant: {}", stderr(&p));
+
+    // Every plant step of both runs, printed with round-trip precision, is identical.
+    let a = std::fs::read_to_string(&sim_trace).unwrap();
+    let b = std::fs::read_to_string(&hil_trace).unwrap();
+    assert_eq!(a.lines().count(), 20_001 + 1, "header + every step");
+    if a != b {
+        let first = a.lines().zip(b.lines()).position(|(x, y)| x != y);
+        panic!("traces differ, first at line {first:?}");
+    }
+    let (rs, rh) = (json(&sim_report), json(&hil_report));
+    assert_eq!(rs["characteristics"], rh["characteristics"]);
+    assert_eq!(rs["energy"], rh["energy"]);
+    assert_eq!(rs["steps"], rh["steps"]);
+    assert_eq!(rh["counters"]["commands_on_time"], 10_000);
+    assert_eq!(rh["counters"]["stale_commands"], 0);
+}
+
+#[test]
+fn killed_controller_trips_and_brakes_the_drives_and_a_new_one_takes_over() {
+    let mut inst = Instance::new("kill-ctrl");
+    let plant = inst.spawn_plant(&["--command-timeout-ms", "100"]);
+    let ctrl = inst.spawn_controller("dol-controller", &[]);
+    let obs = inst.observer(LONG);
+    let running = wait_for_state(&obs, LONG, |s| {
+        s.slewing.status == status::RUNNING && s.sim_time_s > 0.2
+    })
+    .expect("drives running under the first controller");
+    inst.kill(ctrl);
+    let killed_at = Instant::now();
+    let tripped = wait_for_state(&obs, Duration::from_secs(10), |s| {
+        s.slewing.status == status::TRIPPED && s.derricking.status == status::TRIPPED
+    })
+    .expect("both drives tripped after the controller died");
+    let waited = killed_at.elapsed();
+    assert_eq!(tripped.slewing.fault, fault::COMMAND_TIMEOUT);
+    assert_eq!(tripped.derricking.fault, fault::COMMAND_TIMEOUT);
+    assert!(tripped.timing.command_timeouts >= 2);
+    // Reported within the timeout, with a generous margin for a loaded machine.
+    assert!(waited < Duration::from_secs(3), "tripped after {waited:?}");
+    // The orphaned plant keeps running (at real-time pace) with the inverters off: the stator
+    // current decays to zero and the brakes slow the motors down.
+    let later = wait_for_state(&obs, Duration::from_secs(20), |s| {
+        s.sim_time_s > tripped.sim_time_s + 0.5
+    })
+    .expect("plant keeps advancing");
+    assert!(inst.running(plant), "plant alive");
+    for d in [&later.slewing, &later.derricking] {
+        let i = d.i_alpha_a.hypot(d.i_beta_a);
+        assert!(i < 1e-3, "stator current decayed: {i} A");
+        assert!(d.torque_nm.abs() < 1e-3, "no motor torque: {}", d.torque_nm);
+        assert_eq!(d.status, status::TRIPPED);
+    }
+    assert!(
+        later.derricking.rotor_speed_rad_s.abs() < tripped.derricking.rotor_speed_rad_s.abs(),
+        "brake slows the derricking motor: {} -> {}",
+        tripped.derricking.rotor_speed_rad_s,
+        later.derricking.rotor_speed_rad_s
+    );
+
+    // A restarted controller takes over: the drives run again and the fault clears.
+    let ctrl2 = inst.spawn_controller("dol-controller", &[]);
+    let resumed = wait_for_state(&obs, LONG, |s| {
+        s.slewing.status == status::RUNNING && s.derricking.status == status::RUNNING
+    })
+    .expect("new controller took over");
+    assert_eq!(resumed.slewing.fault, fault::NONE);
+    assert!(resumed.timing.commands_on_time > running.timing.commands_on_time);
+    inst.kill(ctrl2);
+    inst.terminate(plant);
+    let out = inst.wait(plant, LONG);
+    assert!(
+        out.status.success(),
+        "plant stops cleanly on SIGTERM: {}",
+        stderr(&out)
+    );
+    assert!(stdout(&out).contains("served"), "final report printed");
+}
+
+#[test]
+fn a_second_controller_is_refused_and_does_not_disturb_the_first() {
+    let mut inst = Instance::new("second-ctrl");
+    let plant = inst.spawn_plant(&["--duration", "3"]);
+    let first = inst.spawn_controller("dol-controller", &[]);
+    let obs = inst.observer(LONG);
+    let before = wait_for_state(&obs, LONG, |s| s.timing.commands_on_time > 100).unwrap();
+    let second = inst.spawn_controller("dol-controller", &[]);
+    let out = inst.wait(second, LONG);
+    assert!(!out.status.success());
+    let msg = stderr(&out);
+    assert!(
+        msg.contains("already controlled") && msg.contains(&inst.name),
+        "{msg}"
+    );
+    let c = inst.wait(first, LONG);
+    assert!(c.status.success(), "{}", stderr(&c));
+    let p = inst.wait(plant, LONG);
+    assert!(p.status.success());
+    let after = stdout(&p);
+    assert!(
+        after.contains("0 stale") && after.contains("0 missing"),
+        "{after}"
+    );
+    assert!(before.timing.stale_commands == 0);
+}
+
+#[test]
+fn a_killed_plant_is_reported_to_the_controller_and_a_restarted_plant_starts_clean() {
+    let mut inst = Instance::new("kill-plant");
+    let plant = inst.spawn_plant(&[]);
+    let ctrl = inst.spawn_controller("dol-controller", &["--state-timeout-ms", "300"]);
+    let obs = inst.observer(LONG);
+    wait_for_state(&obs, LONG, |s| s.timing.commands_on_time > 100).expect("running");
+    drop(obs);
+    inst.kill(plant);
+    let killed_at = Instant::now();
+    let out = inst.wait(ctrl, Duration::from_secs(20));
+    let waited = killed_at.elapsed();
+    assert!(!out.status.success());
+    let msg = stderr(&out);
+    assert!(msg.contains("gone"), "{msg}");
+    assert!(waited < Duration::from_secs(5), "reported after {waited:?}");
+
+    // Stale resources of the crashed plant do not block the next start.
+    let plant2 = inst.spawn_plant(&["--duration", "0.5"]);
+    let ctrl2 = inst.spawn_controller("dol-controller", &[]);
+    let c = inst.wait(ctrl2, LONG);
+    assert!(c.status.success(), "{}", stderr(&c));
+    let p = inst.wait(plant2, LONG);
+    assert!(p.status.success(), "{}", stderr(&p));
+    assert!(stdout(&p).contains("5000 on time"), "{}", stdout(&p));
+}
+
+#[test]
+fn nan_and_oversized_commands_are_counted_and_never_reach_the_model() {
+    let mut inst = Instance::new("bad-commands");
+    let plant = inst.spawn_plant(&["--duration", "0.2"]);
+    let conn = inst.connect(Role::Controller, LONG);
+    let limit = conn.info().slewing.voltage_limit_v;
+    let mut last = None;
+    let mut sent = 0u64;
+    loop {
+        let st = match conn.receive(Duration::from_secs(10)) {
+            Ok(s) => s,
+            Err(e) => panic!("{e}"),
+        };
+        if st.plant_flags & crane_controller_sdk::wire::plant_to_controller::plant_flags::FINAL != 0
+        {
+            last = Some(st);
+            break;
+        }
+        // Alternate: NaN on slewing, 1e6 V on derricking; infinity; sane values.
+        let k = st.period_index % 3;
+        let (s, d) = match k {
+            0 => (
+                DriveCommand::enabled(f64::NAN, 0.0),
+                DriveCommand::enabled(1e6, -1e6),
+            ),
+            1 => (
+                DriveCommand::enabled(f64::INFINITY, 1.0),
+                DriveCommand::enabled(0.0, 5e3),
+            ),
+            _ => (
+                DriveCommand::enabled(100.0, 0.0),
+                DriveCommand::enabled(100.0, 0.0),
+            ),
+        };
+        let cmd = ControllerCommand {
+            answers_period: st.period_index,
+            send_monotonic_ns: 0,
+            slewing: s,
+            derricking: d,
+        };
+        conn.send(&cmd).unwrap();
+        sent += 1;
+        if k == 1 && st.period_index > 3 {
+            // The previous period's derricking command (1e6) was clamped to the limit.
+            let u = st.derricking.u_alpha_v.hypot(st.derricking.u_beta_v);
+            assert!(u <= limit * (1.0 + 1e-12), "applied {u} V > limit {limit}");
+            assert_ne!(st.derricking.command_flags & command_flags::CLAMPED, 0);
+            assert_ne!(st.slewing.command_flags & command_flags::REJECTED, 0);
+        }
+        for v in [
+            st.slewing.i_alpha_a,
+            st.slewing.u_alpha_v,
+            st.derricking.torque_nm,
+            st.crane.x_m,
+        ] {
+            assert!(v.is_finite());
+        }
+    }
+    let st = last.unwrap();
+    let p = inst.wait(plant, LONG);
+    assert!(p.status.success(), "{}", stderr(&p));
+    // Two non-finite slewing commands per three periods, two oversized derricking ones.
+    let periods = sent;
+    let expect_rejected = (0..periods).filter(|k| k % 3 != 2).count() as u64;
+    assert_eq!(st.timing.rejected_commands, expect_rejected);
+    assert_eq!(st.timing.clamped_commands, expect_rejected);
+    assert_eq!(
+        st.slewing.status,
+        status::RUNNING,
+        "rejections do not trip the drive"
+    );
+}
+
+#[test]
+fn controller_reports_plant_not_running_by_name() {
+    let mut inst = Instance::new("no-plant");
+    let c = inst.spawn_controller("dol-controller", &["--connect-timeout-ms", "200"]);
+    let out = inst.wait(c, LONG);
+    assert!(!out.status.success());
+    let msg = stderr(&out);
+    assert!(
+        msg.contains("no plant is running") && msg.contains(&inst.name),
+        "{msg}"
+    );
+}
+
+#[test]
+fn realtime_mode_runs_paced_and_counts_its_commands() {
+    let mut inst = Instance::new("realtime");
+    let report = inst.path("rt.json");
+    let plant = inst.spawn_plant(&[
+        "--clock",
+        "realtime",
+        "--duration",
+        "1.0",
+        "--report-json",
+        report.to_str().unwrap(),
+    ]);
+    let ctrl = inst.spawn_controller("echo-controller", &[]);
+    let p = inst.wait(plant, LONG);
+    assert!(p.status.success(), "{}", stderr(&p));
+    let c = inst.wait(ctrl, LONG);
+    assert!(c.status.success(), "{}", stderr(&c));
+    let r = json(&report);
+    let wall = r["wall_s"].as_f64().unwrap();
+    // Paced by the wall clock: 1 s simulated takes about 1 s (never much less).
+    assert!(wall > 0.95, "realtime ran faster than real time: {wall}");
+    assert_eq!(r["steps"], 20_000);
+    let on_time = r["counters"]["commands_on_time"].as_u64().unwrap();
+    let missing = r["counters"]["missing_commands"].as_u64().unwrap();
+    assert!(on_time > 0, "{r}");
+    assert!(on_time + missing <= 10_000, "each period counted once: {r}");
+    assert!(r["wakeup_latency_ns"]["count"].as_u64().unwrap() >= 10_000);
+}
