@@ -1,4 +1,10 @@
-//! Shared pieces of the example controllers: the common command-line options.
+//! Shared pieces of the example controllers: the common command-line options, V/f and vector
+//! control of one drive, motion references with input shaping.
+
+pub mod foc;
+pub mod motion;
+pub mod stats;
+pub mod vf;
 
 use crane_controller_sdk::prelude::*;
 use std::time::Duration;

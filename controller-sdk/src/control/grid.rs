@@ -23,8 +23,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn amplitude_of_380_v_grid_is_311_v() {
-        assert!((phase_amplitude(380.0) - 220.0 * 2f64.sqrt()).abs() < 0.2);
+    fn amplitude_of_380_v_grid_is_310_v() {
+        // 380 V line = 219.4 V phase rms (the paper rounds to 220 V): 310.3 V peak.
+        assert!((phase_amplitude(380.0) - 380.0 / 3f64.sqrt() * 2f64.sqrt()).abs() < 1e-12);
+        assert!((phase_amplitude(380.0) - 220.0 * 2f64.sqrt()).abs() < 1.0);
         let u = grid_voltage(0.0123, 311.0, 314.0, 1.0);
         assert!((u[0].hypot(u[1]) - 311.0).abs() < 1e-9);
     }

@@ -42,7 +42,7 @@ mod tests {
     #[test]
     fn ramp_reaches_target_at_the_rate_and_stays() {
         let mut r = Ramp::new(10.0, 0.0);
-        let mut t = 0.0;
+        let mut t = 0.0f64;
         while r.value() < 50.0 {
             r.step(50.0, 1e-3);
             t += 1e-3;

@@ -156,10 +156,10 @@ mod tests {
     fn payload_sizes_are_fixed_and_8_byte_aligned() {
         // These numbers are the byte layout of docs/protocol.md; a change here is a protocol
         // change (bump PROTOCOL_VERSION and the type names).
-        assert_eq!(size_of::<DriveState>(), 160);
+        assert_eq!(size_of::<DriveState>(), 16 * 8 + 4 * 4);
         assert_eq!(size_of::<CraneState>(), 17 * 8);
         assert_eq!(size_of::<TimingCounters>(), 12 * 8);
-        assert_eq!(size_of::<PlantState>(), 48 + 2 * 160 + 136 + 96);
+        assert_eq!(size_of::<PlantState>(), 48 + 2 * 144 + 136 + 96);
         assert_eq!(size_of::<DriveCommand>(), 24);
         assert_eq!(size_of::<ControllerCommand>(), 64);
         assert_eq!(size_of::<DriveInfo>(), 8 + 14 * 8);

@@ -4,6 +4,7 @@
 use clap::Parser;
 use crane_controller_sdk::control::grid::{grid_voltage, phase_amplitude};
 use crane_controller_sdk::prelude::*;
+use crane_examples::stats::RunStats;
 use crane_examples::{run_and_report, CommonArgs};
 
 /// Direct-on-line start of both drives.
@@ -29,10 +30,12 @@ struct DirectOnLine {
     amplitude: f64,
     omega: f64,
     directions: [f64; 2],
+    stats: RunStats,
 }
 
 impl Controller for DirectOnLine {
     fn step(&mut self, state: &PlantState) -> DriveCommands {
+        self.stats.update(state);
         let u = |dir| {
             let [a, b] = grid_voltage(state.sim_time_s, self.amplitude, self.omega, dir);
             DriveCommand::enabled(a, b)
@@ -54,7 +57,13 @@ fn real_main() -> anyhow::Result<()> {
         amplitude: phase_amplitude(a.line_voltage),
         omega: 2.0 * std::f64::consts::PI * a.frequency,
         directions: [a.slewing_direction, a.derricking_direction],
+        stats: RunStats::default(),
     };
-    run_and_report(&mut c, &a.common)?;
+    let mut common = a.common.clone();
+    let json = std::mem::take(&mut common.json);
+    run_and_report(&mut c, &common)?;
+    if json {
+        println!("{}", c.stats.json(""));
+    }
     Ok(())
 }

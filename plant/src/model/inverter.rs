@@ -84,11 +84,18 @@ impl InverterStage {
         self.limit
     }
 
-    /// Take the command of a new control period.
+    /// Take the command of a new control period. A disabling command is always taken (its
+    /// voltage does not matter); an enabling one with a non-finite voltage is rejected.
     pub fn apply(&mut self, cmd: VoltageCommand) -> CommandOutcome {
         let [ua, ub] = cmd.voltage;
         if !(ua.is_finite() && ub.is_finite()) {
-            return CommandOutcome::Rejected;
+            if cmd.enable {
+                return CommandOutcome::Rejected;
+            }
+            return self.apply(VoltageCommand {
+                voltage: [0.0, 0.0],
+                ..cmd
+            });
         }
         let mag = ua.hypot(ub);
         let (checked, outcome) = if mag > self.limit {
@@ -129,7 +136,8 @@ impl InverterStage {
         }
     }
 
-    /// Trip on over-current if the peak phase current exceeds the trip level. Returns true when
+    /// Trip on over-current if the current vector magnitude |i1| (the peak phase current of
+    /// balanced currents) exceeds the trip level. Returns true when
     /// it tripped now.
     pub fn check_current(&mut self, i1: Ab) -> bool {
         if self.fault != Fault::Overcurrent && i1[0].hypot(i1[1]) > self.trip_current {
@@ -211,5 +219,94 @@ impl StageOutput {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stage() -> InverterStage {
+        InverterStage::new(&InverterParams {
+            one_period_delay: false,
+            ..Default::default()
+        })
+    }
+
+    fn on(u: f64) -> VoltageCommand {
+        VoltageCommand {
+            voltage: [u, 0.0],
+            enable: true,
+            fault_reset: false,
+        }
+    }
+
+    #[test]
+    fn oversized_commands_are_clamped_and_nan_rejected() {
+        let mut s = stage();
+        assert_eq!(s.apply(on(100.0)), CommandOutcome::Applied);
+        assert_eq!(s.apply(on(1e6)), CommandOutcome::Clamped);
+        assert_eq!(s.output(), StageOutput::Voltage([s.voltage_limit(), 0.0]));
+        assert_eq!(s.apply(on(f64::NAN)), CommandOutcome::Rejected);
+        // The previous (clamped) voltage is held.
+        assert_eq!(s.output(), StageOutput::Voltage([s.voltage_limit(), 0.0]));
+        // A disabling command is taken whatever its voltage.
+        let off = VoltageCommand {
+            voltage: [f64::NAN, 0.0],
+            enable: false,
+            fault_reset: false,
+        };
+        assert_eq!(s.apply(off), CommandOutcome::Applied);
+        assert_eq!(s.status(), InverterStatus::Off);
+        assert!(s.brake_engaged());
+    }
+
+    #[test]
+    fn overcurrent_latches_until_a_reset_with_enable_clear() {
+        let mut s = stage();
+        s.apply(on(10.0));
+        assert!(s.check_current([200.0, 0.0]));
+        assert_eq!(s.status(), InverterStatus::Tripped);
+        s.apply(on(10.0));
+        assert_eq!(
+            s.status(),
+            InverterStatus::Tripped,
+            "enable alone does not clear it"
+        );
+        s.apply(VoltageCommand {
+            fault_reset: true,
+            ..VoltageCommand::default()
+        });
+        assert_eq!(s.fault(), Fault::None);
+        s.apply(on(10.0));
+        assert_eq!(s.status(), InverterStatus::Running);
+    }
+
+    #[test]
+    fn command_timeout_clears_with_the_next_valid_command() {
+        let mut s = stage();
+        s.apply(on(10.0));
+        s.trip(Fault::CommandTimeout);
+        assert_eq!(s.status(), InverterStatus::Tripped);
+        s.apply(on(f64::NAN));
+        assert_eq!(
+            s.status(),
+            InverterStatus::Tripped,
+            "a rejected command does not clear it"
+        );
+        s.apply(on(10.0));
+        assert_eq!(s.status(), InverterStatus::Running);
+    }
+
+    #[test]
+    fn one_period_delay_applies_the_previous_command() {
+        let mut s = InverterStage::new(&InverterParams {
+            one_period_delay: true,
+            ..Default::default()
+        });
+        s.apply(on(10.0));
+        assert_eq!(s.status(), InverterStatus::Off, "first period: nothing yet");
+        s.apply(on(20.0));
+        assert_eq!(s.output(), StageOutput::Voltage([10.0, 0.0]));
     }
 }

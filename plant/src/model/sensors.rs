@@ -26,7 +26,7 @@ pub struct Encoder {
 
 impl Encoder {
     /// An encoder with `counts_per_rev` (0 = ideal) and a speed window of `window` control
-    /// periods of `period_s` each (clamped to 1..=MAX_WINDOW).
+    /// periods of `period_s` each (clamped to 1..MAX_WINDOW − 1).
     pub fn new(counts_per_rev: u32, window: usize, period_s: f64) -> Self {
         Self {
             counts_per_rev,

@@ -71,6 +71,9 @@ pub fn run(
                     continue;
                 }
                 if newest.is_none_or(|n| cmd.answers_period >= n.answers_period) {
+                    if newest.is_some() {
+                        s.counters.stale_commands += 1; // superseded before it was applied
+                    }
                     on_time = cmd.answers_period == want;
                     newest = Some(cmd);
                 } else {

@@ -118,6 +118,10 @@ impl Session {
     /// Hand a command to the inverter stages, with the safety rules: non-finite voltages are
     /// rejected (previous voltage held), oversized ones clamped, both counted and flagged.
     pub fn apply(&mut self, cmd: &ControllerCommand, now_ns: u64) {
+        if !self.controller_seen {
+            // The timeout counts from the first command, valid or not.
+            self.last_valid_ns = [now_ns; 2];
+        }
         let cmds = [
             voltage_command(&cmd.slewing),
             voltage_command(&cmd.derricking),

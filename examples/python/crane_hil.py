@@ -1,0 +1,669 @@
+"""Python side of the crane-hil wire contract (protocol version 1).
+
+Mirrors `controller-sdk/src/wire/` of the Rust workspace: the payloads as ctypes structures with
+the same layout and iceoryx2 type names, the constants, the per-instance iceoryx2 configuration
+and a small `PlantConnection` that behaves like the Rust SDK's `PlantConnection`:
+
+    with PlantConnection.connect("default") as conn:
+        info = conn.info
+        while True:
+            st = conn.receive(timeout=2.0)
+            if st.plant_flags & PLANT_FINAL:
+                break
+            conn.send(ControllerCommand(answers_period=st.period_index, ...))
+
+The Rust structs are authoritative. Every structure here is plain data with naturally aligned
+fields and explicit `_reserved` words (no implicit padding), so ctypes' native layout equals
+Rust's `#[repr(C)]` layout; the asserts at the end of this module check the sizes.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import re
+import time
+
+try:
+    import iceoryx2 as iox2
+except ImportError as e:  # pragma: no cover - exercised by the Rust test harness
+    raise ImportError(
+        "the Python module 'iceoryx2' is missing: "
+        "pip install -r examples/python/requirements.txt (iceoryx2==0.10.0)"
+    ) from e
+
+_f64 = ctypes.c_double
+_u32 = ctypes.c_uint32
+_u64 = ctypes.c_uint64
+
+# --------------------------------------------------------------------------------------------
+# Constants (controller-sdk/src/wire/*.rs)
+# --------------------------------------------------------------------------------------------
+
+#: wire::PROTOCOL_VERSION
+PROTOCOL_VERSION = 1
+
+#: wire::clock_mode
+CLOCK_LOCKSTEP = 0
+CLOCK_REALTIME = 1
+
+#: wire::wait_mode
+WAIT_SPIN = 0
+WAIT_EVENT = 1
+
+#: plant_to_controller::status (DriveState.status)
+STATUS_OFF = 0
+STATUS_RUNNING = 1
+STATUS_TRIPPED = 2
+STATUS_NAMES = {STATUS_OFF: "OFF", STATUS_RUNNING: "RUNNING", STATUS_TRIPPED: "TRIPPED"}
+
+#: plant_to_controller::fault (DriveState.fault)
+FAULT_NONE = 0
+FAULT_OVERCURRENT = 1
+FAULT_COMMAND_TIMEOUT = 2
+FAULT_NAMES = {
+    FAULT_NONE: "NONE",
+    FAULT_OVERCURRENT: "OVERCURRENT",
+    FAULT_COMMAND_TIMEOUT: "COMMAND_TIMEOUT",
+}
+
+#: plant_to_controller::command_flags (DriveState.command_flags)
+COMMAND_CLAMPED = 1 << 0
+COMMAND_REJECTED = 1 << 1
+
+#: plant_to_controller::plant_flags (PlantState.plant_flags)
+PLANT_FINAL = 1 << 0  # the plant stops after this state: do not answer it
+PLANT_PAUSED = 1 << 1
+
+#: controller_to_plant::drive_flags (DriveCommand.flags)
+DRIVE_ENABLE = 1 << 0
+DRIVE_FAULT_RESET = 1 << 1
+
+#: wire::service_name
+SERVICE_STATE = "crane/state"
+SERVICE_COMMAND = "crane/command"
+SERVICE_INFO = "crane/info"
+
+#: wire::qos (the plant creates the services; openers ask for no more than these)
+QOS_STATE_MAX_PUBLISHERS = 1
+QOS_STATE_MAX_SUBSCRIBERS = 8
+QOS_STATE_HISTORY = 1
+QOS_STATE_BUFFER = 4
+QOS_COMMAND_MAX_PUBLISHERS = 1
+QOS_COMMAND_MAX_SUBSCRIBERS = 2
+QOS_COMMAND_BUFFER = 8
+QOS_INFO_MAX_SUBSCRIBERS = 16
+QOS_EVENT_MAX_NOTIFIERS = 4
+QOS_EVENT_MAX_LISTENERS = 8
+
+#: wire::DEFAULT_INSTANCE, wire::ROOT_DIR
+DEFAULT_INSTANCE = "default"
+ROOT_DIR = "/tmp/crane-hil"
+
+
+# --------------------------------------------------------------------------------------------
+# Payloads
+# --------------------------------------------------------------------------------------------
+
+
+class _Plain(ctypes.Structure):
+    """Base of the payloads: readable repr and a dict view."""
+
+    def to_dict(self) -> dict:
+        out = {}
+        for name, _ in self._fields_:
+            v = getattr(self, name)
+            out[name] = v.to_dict() if isinstance(v, _Plain) else v
+        return out
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{n}={getattr(self, n)!r}" for n, _ in self._fields_)
+        return f"{type(self).__name__}({inner})"
+
+
+class DriveState(_Plain):
+    """One drive: what a drive controller measures, then the simulation truth."""
+
+    _fields_ = [
+        # measured
+        ("i_a_a", _f64),
+        ("i_b_a", _f64),
+        ("i_c_a", _f64),
+        ("i_alpha_a", _f64),
+        ("i_beta_a", _f64),
+        ("encoder_angle_rad", _f64),
+        ("encoder_speed_rad_s", _f64),
+        ("dc_link_voltage_v", _f64),
+        ("status", _u32),
+        ("fault", _u32),
+        ("command_flags", _u32),
+        ("_reserved", _u32),
+        # simulation truth
+        ("rotor_flux_alpha_wb", _f64),
+        ("rotor_flux_beta_wb", _f64),
+        ("torque_nm", _f64),
+        ("u_alpha_v", _f64),
+        ("u_beta_v", _f64),
+        ("power_w", _f64),
+        ("rotor_speed_rad_s", _f64),
+        ("rotor_angle_rad", _f64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "crane_hil.DriveState.v1"
+
+
+class CraneState(_Plain):
+    """The crane: six coordinates, their rates and the derived loads (simulation truth)."""
+
+    _fields_ = [
+        ("alpha_rad", _f64),
+        ("phi_rad", _f64),
+        ("psi_rad", _f64),
+        ("x_m", _f64),
+        ("z_m", _f64),
+        ("beta_rad", _f64),
+        ("alpha_rate_rad_s", _f64),
+        ("phi_rate_rad_s", _f64),
+        ("psi_rate_rad_s", _f64),
+        ("x_rate_m_s", _f64),
+        ("z_rate_m_s", _f64),
+        ("beta_rate_rad_s", _f64),
+        ("sway_along_rad", _f64),
+        ("sway_perpendicular_rad", _f64),
+        ("sway_total_rad", _f64),
+        ("rope_force_n", _f64),
+        ("tower_torque_nm", _f64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "crane_hil.CraneState.v1"
+
+
+class TimingCounters(_Plain):
+    """Counters of the plant's command handling and timing, since the plant started."""
+
+    _fields_ = [
+        ("commands_received", _u64),
+        ("commands_on_time", _u64),
+        ("late_commands", _u64),
+        ("stale_commands", _u64),
+        ("missing_commands", _u64),
+        ("rejected_commands", _u64),
+        ("clamped_commands", _u64),
+        ("deadline_overruns", _u64),
+        ("command_timeouts", _u64),
+        ("trace_rows_dropped", _u64),
+        ("last_wakeup_latency_ns", _u64),
+        ("max_wakeup_latency_ns", _u64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "crane_hil.TimingCounters.v1"
+
+
+class PlantState(_Plain):
+    """The state of control period k, published at its start (service crane/state)."""
+
+    _fields_ = [
+        ("protocol_version", _u32),
+        ("clock_mode", _u32),
+        ("period_index", _u64),
+        ("step_index", _u64),
+        ("sim_time_s", _f64),
+        ("publish_monotonic_ns", _u64),
+        ("plant_flags", _u32),
+        ("_reserved", _u32),
+        ("slewing", DriveState),
+        ("derricking", DriveState),
+        ("crane", CraneState),
+        ("timing", TimingCounters),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "crane_hil.PlantState.v1"
+
+
+class DriveCommand(_Plain):
+    """Stator voltage reference of one drive (amplitude-invariant αβ frame)."""
+
+    _fields_ = [
+        ("u_alpha_v", _f64),
+        ("u_beta_v", _f64),
+        ("flags", _u32),
+        ("_reserved", _u32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "crane_hil.DriveCommand.v1"
+
+    @classmethod
+    def enabled(cls, u_alpha_v: float, u_beta_v: float) -> "DriveCommand":
+        """An enabled drive with voltage (u_α, u_β) [V]."""
+        return cls(u_alpha_v, u_beta_v, DRIVE_ENABLE, 0)
+
+    @classmethod
+    def disabled(cls) -> "DriveCommand":
+        """Inverter off, brake engaged."""
+        return cls(0.0, 0.0, 0, 0)
+
+    @classmethod
+    def fault_reset(cls) -> "DriveCommand":
+        """Inverter off and acknowledge a latched fault."""
+        return cls(0.0, 0.0, DRIVE_FAULT_RESET, 0)
+
+
+class ControllerCommand(_Plain):
+    """The command of one control period for both drives (service crane/command)."""
+
+    _fields_ = [
+        ("answers_period", _u64),
+        ("send_monotonic_ns", _u64),
+        ("slewing", DriveCommand),
+        ("derricking", DriveCommand),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "crane_hil.ControllerCommand.v1"
+
+
+class DriveInfo(_Plain):
+    """One drive's parameters."""
+
+    _fields_ = [
+        ("pole_pairs", _u32),
+        ("encoder_counts_per_rev", _u32),
+        ("stator_resistance_ohm", _f64),
+        ("rotor_resistance_ohm", _f64),
+        ("stator_leakage_inductance_h", _f64),
+        ("rotor_leakage_inductance_h", _f64),
+        ("mutual_inductance_h", _f64),
+        ("gear_ratio", _f64),
+        ("gear_efficiency", _f64),
+        ("reduced_inertia_kgm2", _f64),
+        ("reduced_resistance_nm", _f64),
+        ("brake_torque_nm", _f64),
+        ("dc_link_voltage_v", _f64),
+        ("voltage_limit_v", _f64),
+        ("overcurrent_trip_a", _f64),
+        ("encoder_speed_window_s", _f64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "crane_hil.DriveInfo.v1"
+
+
+class CraneInfo(_Plain):
+    """The crane's parameters."""
+
+    _fields_ = [
+        ("load_mass_kg", _f64),
+        ("trolley_mass_kg", _f64),
+        ("slewing_drive_inertia_kgm2", _f64),
+        ("slewing_part_inertia_kgm2", _f64),
+        ("derricking_drive_inertia_kgm2", _f64),
+        ("slewing_stiffness_nm_per_rad", _f64),
+        ("slewing_damping_nms_per_rad", _f64),
+        ("rope_stiffness_n_per_m", _f64),
+        ("rope_damping_ns_per_m", _f64),
+        ("drum_radius_m", _f64),
+        ("suspension_length_m", _f64),
+        ("gravity_m_per_s2", _f64),
+        ("slewing_resistance_nm", _f64),
+        ("trolley_resistance_n", _f64),
+        ("initial_outreach_m", _f64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "crane_hil.CraneInfo.v1"
+
+
+class PlantInfo(_Plain):
+    """Everything a controller may want to know about the plant (service crane/info)."""
+
+    _fields_ = [
+        ("protocol_version", _u32),
+        ("clock_mode", _u32),
+        ("steps_per_period", _u32),
+        ("wait_mode", _u32),
+        ("dt_s", _f64),
+        ("control_period_s", _f64),
+        ("command_timeout_s", _f64),
+        ("plant_pid", _u64),
+        ("slewing", DriveInfo),
+        ("derricking", DriveInfo),
+        ("crane", CraneInfo),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "crane_hil.PlantInfo.v1"
+
+
+# Byte layout, computed field by field from the Rust structs (all fields naturally aligned, no
+# implicit padding). NOTE: the Rust unit test `payload_sizes_are_fixed_and_8_byte_aligned`
+# states 160 for DriveState (and thus 600 for PlantState); the struct's fields add up to
+# 16 f64 + 4 u32 = 144 bytes, which is also what iceoryx2 accepts when opening the plant's
+# services (a wrong size fails with IncompatibleTypes).
+_SIZES = {
+    DriveState: 16 * 8 + 4 * 4,  # 144
+    CraneState: 17 * 8,  # 136
+    TimingCounters: 12 * 8,  # 96
+    PlantState: 48 + 2 * 144 + 136 + 96,  # 568
+    DriveCommand: 24,
+    ControllerCommand: 16 + 2 * 24,  # 64
+    DriveInfo: 8 + 14 * 8,  # 120
+    CraneInfo: 15 * 8,  # 120
+    PlantInfo: 48 + 2 * 120 + 120,  # 408
+}
+for _t, _n in _SIZES.items():
+    assert ctypes.sizeof(_t) == _n, f"{_t.__name__}: {ctypes.sizeof(_t)} != {_n} bytes"
+    assert ctypes.alignment(_t) == 8, f"{_t.__name__} is not 8-byte aligned"
+del _t, _n
+
+
+# --------------------------------------------------------------------------------------------
+# Instance configuration (wire::instance_config)
+# --------------------------------------------------------------------------------------------
+
+_INSTANCE_RE = re.compile(r"^[A-Za-z0-9_-]{1,40}$")
+
+
+class InvalidInstanceName(ValueError):
+    pass
+
+
+def check_instance_name(name: str) -> None:
+    if not _INSTANCE_RE.match(name):
+        raise InvalidInstanceName(
+            f"instance name {name!r} is invalid: use 1 to 40 characters from "
+            "A-Z, a-z, 0-9, '-' and '_'"
+        )
+
+
+def instance_prefix(name: str) -> str:
+    """Shared-memory file prefix: files appear as /dev/shm/<prefix>*."""
+    return f"crane_{name}_"
+
+
+def instance_root(name: str) -> str:
+    """Root path of the instance's iceoryx2 static files (with trailing '/')."""
+    return f"{ROOT_DIR}/{name}/"
+
+
+def instance_config(name: str) -> "iox2.config.Config":
+    """The iceoryx2 configuration of an instance: defaults (no config-file lookup) with the
+    instance's own prefix and root path, exactly as the Rust `wire::instance_config`."""
+    check_instance_name(name)
+    config = iox2.config.default()
+    config.global_cfg.prefix = iox2.FileName.new(instance_prefix(name))
+    config.global_cfg.root_path = iox2.Path.new(instance_root(name))
+    return config
+
+
+# --------------------------------------------------------------------------------------------
+# Connection
+# --------------------------------------------------------------------------------------------
+
+
+class ConnectError(RuntimeError):
+    pass
+
+
+class PlantNotRunning(ConnectError):
+    pass
+
+
+class AlreadyControlled(ConnectError):
+    pass
+
+
+class ProtocolMismatch(ConnectError):
+    pass
+
+
+class NoPlantInfo(ConnectError):
+    pass
+
+
+class PlantGone(TimeoutError):
+    """No state came within the receive timeout."""
+
+
+def _error_kind(e: Exception) -> str:
+    """The variant name of an iceoryx2 error (e.g. 'DoesNotExist')."""
+    return str(e.args[0]) if e.args else type(e).__name__
+
+
+def _copy(t, sample):
+    """Copy a sample's payload out of shared memory into a fresh ctypes object, then release
+    the sample."""
+    v = t()
+    ctypes.memmove(ctypes.addressof(v), sample.payload_ptr, ctypes.sizeof(t))
+    sample.delete()
+    return v
+
+
+class PlantConnection:
+    """A live connection to one plant instance (controller or observer).
+
+    Create it with `PlantConnection.connect(...)` and release it with `close()` (or use it as
+    a context manager): a Python process that just exits leaves its iceoryx2 node behind as a
+    dead node until someone cleans up.
+    """
+
+    def __init__(self) -> None:
+        self.instance = ""
+        self.info: PlantInfo | None = None
+        self.wait_mode = WAIT_SPIN
+        self._node = None
+        self._services: list = []
+        self._info_sub = None
+        self._state_sub = None
+        self._state_listener = None
+        self._publisher = None
+        self._notifier = None
+
+    # -- connect ---------------------------------------------------------------------------
+
+    @classmethod
+    def connect(
+        cls, instance: str = DEFAULT_INSTANCE, timeout: float = 5.0, controller: bool = True
+    ) -> "PlantConnection":
+        """Connect to `instance`. A plant that is not (yet) running is waited for up to
+        `timeout` seconds (wall time), so plant and controller can start in either order.
+        `controller=False` connects as a read-only observer."""
+        deadline = time.monotonic() + timeout
+        while True:
+            conn = cls()
+            try:
+                conn._connect_once(instance, controller, deadline, timeout)
+                return conn
+            except PlantNotRunning:
+                conn.close()
+                if time.monotonic() >= deadline:
+                    raise
+                time.sleep(0.02)
+            except BaseException:
+                conn.close()
+                raise
+
+    def _connect_once(self, instance: str, controller: bool, deadline: float, timeout: float):
+        config = instance_config(instance)
+        self.instance = instance
+        self._node = (
+            iox2.NodeBuilder.new()
+            .config(config)
+            .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+            .create(iox2.ServiceType.Ipc)
+        )
+
+        def not_running():
+            return PlantNotRunning(f"no plant is running on instance {instance!r}")
+
+        def open_ps(name, t):
+            try:
+                s = self._node.service_builder(iox2.ServiceName.new(name)).publish_subscribe(t).open()
+            except iox2.PublishSubscribeOpenError as e:
+                kind = _error_kind(e)
+                if kind == "DoesNotExist":
+                    raise not_running() from None
+                if kind in ("IncompatibleTypes", "VersionMismatch", "InvalidTypeDefinition"):
+                    raise ProtocolMismatch(
+                        f"instance {instance!r}, service {name}: {kind}: the plant speaks "
+                        f"another protocol version (this module: {t.type_name()}, "
+                        f"{ctypes.sizeof(t)} bytes)"
+                    ) from None
+                raise ConnectError(f"instance {instance!r}: opening {name}: {kind}") from None
+            self._services.append(s)
+            return s
+
+        def open_event(name):
+            try:
+                s = self._node.service_builder(iox2.ServiceName.new(name)).event().open()
+            except iox2.EventOpenError as e:
+                if _error_kind(e) == "DoesNotExist":
+                    raise not_running() from None
+                raise ConnectError(
+                    f"instance {instance!r}: opening event {name}: {_error_kind(e)}"
+                ) from None
+            self._services.append(s)
+            return s
+
+        info_service = open_ps(SERVICE_INFO, PlantInfo)
+        state_service = open_ps(SERVICE_STATE, PlantState)
+        state_event = open_event(SERVICE_STATE)
+
+        # The command publisher first: a second controller is refused before it touches
+        # anything else.
+        if controller:
+            command_service = open_ps(SERVICE_COMMAND, ControllerCommand)
+            try:
+                self._publisher = command_service.publisher_builder().create()
+            except iox2.PublisherCreateError as e:
+                if _error_kind(e) == "ExceedsMaxSupportedPublishers":
+                    raise AlreadyControlled(
+                        f"instance {instance!r} is already controlled by another controller"
+                    ) from None
+                raise ConnectError(
+                    f"instance {instance!r}: creating the command publisher: {_error_kind(e)}"
+                ) from None
+            self._notifier = open_event(SERVICE_COMMAND).notifier_builder().create()
+
+        self._info_sub = info_service.subscriber_builder().create()
+        self._state_sub = state_service.subscriber_builder().create()
+        self._state_listener = state_event.listener_builder().create()
+
+        # The plant published its information once, with history 1: it arrives when the plant
+        # next refreshes its connections (every few ms while it waits).
+        while True:
+            sample = self._info_sub.receive()
+            if sample is not None:
+                self.info = _copy(PlantInfo, sample)
+                break
+            if time.monotonic() >= deadline:
+                raise NoPlantInfo(
+                    f"instance {instance!r}: no plant information within {timeout:.3f} s"
+                )
+            time.sleep(200e-6)
+        if self.info.protocol_version != PROTOCOL_VERSION:
+            raise ProtocolMismatch(
+                f"instance {instance!r}: plant protocol version {self.info.protocol_version}, "
+                f"this module speaks {PROTOCOL_VERSION}"
+            )
+        # The wait mode is the instance's: the plant notifies (and expects notifications)
+        # only in event mode.
+        self.wait_mode = WAIT_EVENT if self.info.wait_mode == WAIT_EVENT else WAIT_SPIN
+
+    # -- receive ---------------------------------------------------------------------------
+
+    def try_receive(self) -> PlantState | None:
+        """The newest state received since the last call, if any (older ones are skipped)."""
+        newest = None
+        while True:
+            sample = self._state_sub.receive()
+            if sample is None:
+                break
+            if newest is not None:
+                newest.delete()
+            newest = sample
+        return None if newest is None else _copy(PlantState, newest)
+
+    def receive(self, timeout: float = 2.0, spin_s: float = 0.002) -> PlantState:
+        """Wait for the next state for at most `timeout` s; raise `PlantGone` when none comes.
+
+        Spin mode busy-polls for `spin_s`, then polls with 50 µs sleeps (a plant that is
+        waiting for us answers within microseconds; one that is gone should not keep a core
+        busy). Event mode sleeps on the state event."""
+        start = time.monotonic()
+        spin_until = start + spin_s
+        sub = self._state_sub
+        while True:
+            sample = sub.receive()
+            if sample is not None:
+                newest = sample
+                while True:  # skip to the newest
+                    more = sub.receive()
+                    if more is None:
+                        break
+                    newest.delete()
+                    newest = more
+                return _copy(PlantState, newest)
+            now = time.monotonic()
+            waited = now - start
+            if waited >= timeout:
+                raise PlantGone(
+                    f"plant of instance {self.instance!r} is gone: no state for {waited:.3f} s"
+                )
+            if self.wait_mode == WAIT_EVENT:
+                left = min(timeout - waited, 0.01)
+                self._state_listener.timed_wait(iox2.Duration.from_secs_f64(left))
+            elif now >= spin_until:
+                time.sleep(50e-6)
+
+    # -- send ------------------------------------------------------------------------------
+
+    def send(self, cmd: ControllerCommand) -> None:
+        """Send a command (and notify the plant's command event in event mode)."""
+        if self._publisher is None:
+            raise RuntimeError(f"instance {self.instance!r}: an observer cannot send commands")
+        if cmd.send_monotonic_ns == 0:
+            cmd.send_monotonic_ns = time.monotonic_ns()  # CLOCK_MONOTONIC, as the plant's
+        self._publisher.loan_uninit().write_payload(cmd).send()
+        if self.wait_mode == WAIT_EVENT:
+            self._notifier.notify()
+
+    # -- cleanup ---------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Release every port, then the services, then the node (idempotent)."""
+        for attr in ("_publisher", "_notifier", "_state_listener", "_state_sub", "_info_sub"):
+            port = getattr(self, attr)
+            if port is not None:
+                try:
+                    port.delete()
+                except Exception:
+                    pass
+                setattr(self, attr, None)
+        self._services.clear()
+        # iceoryx2's Python Node has no delete(): dropping the last reference releases it.
+        self._node = None
+
+    def __enter__(self) -> "PlantConnection":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass

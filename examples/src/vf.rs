@@ -1,0 +1,90 @@
+//! Scalar V/f control of one drive: a frequency ramp, a voltage proportional to frequency with
+//! low-speed boost, and slip compensation from the encoder speed.
+
+use crane_controller_sdk::control::pi::Pi;
+use crane_controller_sdk::control::ramp::Ramp;
+use crane_controller_sdk::wire::{DriveCommand, DriveInfo, DriveState};
+use std::f64::consts::{PI, TAU};
+
+/// Settings of one V/f drive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VfSettings {
+    /// Target motor speed [rad/s] (mechanical; negative reverses).
+    pub target_speed_rad_s: f64,
+    /// Time of the frequency ramp from 0 to rated frequency [s].
+    pub ramp_time_s: f64,
+    /// Voltage amplitude at 0 Hz [V] (compensates the stator resistance drop).
+    pub boost_v: f64,
+    /// Rated phase voltage amplitude [V] at rated frequency.
+    pub rated_voltage_v: f64,
+    /// Rated frequency [Hz].
+    pub rated_frequency_hz: f64,
+    /// Largest slip compensation [Hz] (0 disables it).
+    pub max_slip_hz: f64,
+}
+
+impl Default for VfSettings {
+    fn default() -> Self {
+        Self {
+            target_speed_rad_s: 95.0,
+            ramp_time_s: 3.0,
+            boost_v: 25.0,
+            rated_voltage_v: 380.0 * (2.0f64 / 3.0).sqrt(),
+            rated_frequency_hz: 50.0,
+            max_slip_hz: 5.0,
+        }
+    }
+}
+
+/// One drive under V/f control.
+#[derive(Debug, Clone)]
+pub struct VfDrive {
+    s: VfSettings,
+    pole_pairs: f64,
+    period_s: f64,
+    frequency: Ramp,
+    slip: Pi,
+    angle: f64,
+}
+
+impl VfDrive {
+    /// A V/f drive for the plant's drive `info` with control period `period_s`.
+    pub fn new(s: VfSettings, info: &DriveInfo, period_s: f64) -> Self {
+        let rate = s.rated_frequency_hz / s.ramp_time_s.max(1e-3);
+        // Slip compensation: a slow integrator on the speed error, limited to ±max slip.
+        let slip = Pi::new(0.0, 0.5 * f64::from(info.pole_pairs) / TAU, s.max_slip_hz);
+        Self {
+            s,
+            pole_pairs: f64::from(info.pole_pairs),
+            period_s,
+            frequency: Ramp::new(rate, 0.0),
+            slip,
+            angle: 0.0,
+        }
+    }
+
+    /// The frequency the ramp is at [Hz] (without slip compensation).
+    pub fn ramp_frequency(&self) -> f64 {
+        self.frequency.value()
+    }
+
+    /// The command of one control period.
+    pub fn step(&mut self, d: &DriveState) -> DriveCommand {
+        let target_f = self.pole_pairs * self.s.target_speed_rad_s / TAU;
+        let f_ramp = self.frequency.step(target_f, self.period_s);
+        // Compensate slip once the ramp has arrived (a ramp-following trim would fight the
+        // acceleration torque).
+        let trim = if (f_ramp - target_f).abs() < 1e-9 && self.s.max_slip_hz > 0.0 {
+            let err = self.s.target_speed_rad_s - d.encoder_speed_rad_s;
+            self.slip.step(err, self.period_s, 0.0)
+        } else {
+            self.slip.integral()
+        };
+        let f = f_ramp + trim * f_ramp.signum();
+        let ratio = (f.abs() / self.s.rated_frequency_hz).min(1.0);
+        let u = self.s.boost_v + (self.s.rated_voltage_v - self.s.boost_v) * ratio;
+        let cmd = DriveCommand::enabled(u * self.angle.cos(), u * self.angle.sin());
+        self.angle = (self.angle + 2.0 * PI * f * self.period_s) % TAU;
+        cmd
+    }
+}
