@@ -88,7 +88,7 @@ pub struct RunSummary {
     pub missed_periods: u64,
     /// Last state received.
     pub last_state: Option<PlantState>,
-    /// Time from the plant's publish stamp to our send [ns], per period.
+    /// Time from the plant's publish stamp to our command being ready to send [ns].
     pub response_ns: Histogram<u64>,
     /// Time spent in `Controller::step` [ns], per period.
     pub compute_ns: Histogram<u64>,
@@ -186,12 +186,13 @@ pub fn run_on<C: Controller>(
             controller.step(&state)
         };
         let t1 = monotonic_ns();
-        conn.send(&command_for(&state, cmds))?;
-        let t2 = monotonic_ns();
+        let mut cmd = command_for(&state, cmds);
+        cmd.send_monotonic_ns = t1;
+        conn.send(&cmd)?;
         let _ = s.compute_ns.record((t1 - t0).max(1));
         let _ = s
             .response_ns
-            .record(t2.saturating_sub(state.publish_monotonic_ns).max(1));
+            .record(t1.saturating_sub(state.publish_monotonic_ns).max(1));
         s.periods += 1;
         s.last_state = Some(state);
         if stopping {

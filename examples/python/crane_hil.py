@@ -348,10 +348,10 @@ class PlantInfo(_Plain):
 
 
 # Byte layout, computed field by field from the Rust structs (all fields naturally aligned, no
-# implicit padding). NOTE: the Rust unit test `payload_sizes_are_fixed_and_8_byte_aligned`
-# states 160 for DriveState (and thus 600 for PlantState); the struct's fields add up to
-# 16 f64 + 4 u32 = 144 bytes, which is also what iceoryx2 accepts when opening the plant's
-# services (a wrong size fails with IncompatibleTypes).
+# implicit padding), as in the Rust test `payload_sizes_are_fixed_and_8_byte_aligned` and
+# docs/protocol.md. iceoryx2 compares the top-level type name, size and alignment: a wrong size
+# fails opening the plant's services with IncompatibleTypes (checked: a 600-byte PlantState is
+# refused, the 568-byte one accepted).
 _SIZES = {
     DriveState: 16 * 8 + 4 * 4,  # 144
     CraneState: 17 * 8,  # 136

@@ -1,5 +1,6 @@
 //! Command-line interface: one file per subcommand.
 
+mod bench;
 mod motor_fit;
 mod params;
 mod serve;
@@ -23,6 +24,8 @@ enum Command {
     Params(params::Args),
     /// Serve the plant to an external controller over iceoryx2 (HIL).
     Serve(serve::Args),
+    /// Benchmarks: plant step, closed-loop latency with baselines, real-time pacing.
+    Bench(bench::Args),
     /// Identify T-circuit parameters of an induction motor from catalog data.
     MotorFit(motor_fit::Args),
 }
@@ -34,5 +37,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Params(a) => params::run(a),
         Command::MotorFit(a) => motor_fit::run(a),
         Command::Serve(a) => serve::run(a),
+        Command::Bench(a) => bench::run(a),
     }
 }

@@ -10,6 +10,9 @@ use std::time::Duration;
 /// and cleans dead nodes (so a restarted controller can take over) [ns].
 const HOUSEKEEPING_NS: u64 = 5_000_000;
 
+/// Round trips of the first periods (connection set-up, cold caches) are not recorded.
+pub const ROUND_TRIP_WARMUP: u64 = 1000;
+
 /// Run until stopped. Before the first command the plant waits indefinitely at period 0. When
 /// commands stop for the command timeout, the drives trip and the plant, orphaned, runs on at
 /// real-time pace (one period per control period of wall time) until a controller answers
@@ -21,7 +24,7 @@ pub fn run(s: &mut Session, wait: WaitKind) -> Result<(), PortsError> {
     while !s.should_stop() {
         let state = s.publish_state()?;
         let k = state.period_index;
-        let published_at = s.now();
+        let published_at = state.publish_monotonic_ns;
         let give_up_at = match orphan_deadline {
             Some(d) => d,
             None => published_at.saturating_add(s.timeout_ns()),
@@ -63,6 +66,11 @@ pub fn run(s: &mut Session, wait: WaitKind) -> Result<(), PortsError> {
         match got {
             Some(cmd) => {
                 s.counters.commands_on_time += 1;
+                if k >= ROUND_TRIP_WARMUP {
+                    let _ = s
+                        .round_trip_ns
+                        .record(now.saturating_sub(published_at).max(1));
+                }
                 s.apply(&cmd, now);
                 orphan_deadline = None;
             }

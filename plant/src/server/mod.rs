@@ -108,6 +108,8 @@ pub struct ServeReport {
     pub counters: CountersReport,
     /// Real-time only: wake-up latency behind the deadlines [ns].
     pub wakeup_latency_ns: Option<LatencyReport>,
+    /// Lockstep only: publish of a state to receipt of its command [ns].
+    pub round_trip_ns: Option<LatencyReport>,
     /// Trace rows written and dropped.
     pub trace_rows: Option<(u64, u64)>,
 }
@@ -249,6 +251,8 @@ pub fn serve(
         run,
         counters: session.counters.into(),
         wakeup_latency_ns: latency,
+        round_trip_ns: (opts.clock == ClockKind::Lockstep)
+            .then(|| LatencyReport::from_histogram(&session.round_trip_ns)),
         trace_rows,
     })
 }

@@ -208,15 +208,16 @@ impl PlantPorts {
         Ok(())
     }
 
-    /// Publish a state (stamped now) and, in event mode, notify.
+    /// Publish a state stamped with its send time and, in event mode, notify. Returns the
+    /// stamp [ns].
     #[inline]
-    pub fn publish_state(&self, state: &PlantState) -> Result<(), PortsError> {
-        let mut st = *state;
-        st.publish_monotonic_ns = crate::rt::monotonic_ns();
+    pub fn publish_state(&self, state: &PlantState) -> Result<u64, PortsError> {
         let s = self
             .state
             .loan_uninit()
             .map_err(|e| self.transport("loaning a state", &e))?;
+        let mut st = *state;
+        st.publish_monotonic_ns = crate::rt::monotonic_ns();
         s.write_payload(st)
             .send()
             .map_err(|e| self.transport("sending a state", &e))?;
@@ -225,7 +226,7 @@ impl PlantPorts {
                 .notify()
                 .map_err(|e| self.transport("notifying a state", &e))?;
         }
-        Ok(())
+        Ok(st.publish_monotonic_ns)
     }
 
     /// Take the next command off the queue, if any.

@@ -25,6 +25,8 @@ pub struct Session {
     pub table: CharacteristicsAccumulator,
     /// Trace, if recording.
     pub trace: Option<TraceRecorder>,
+    /// Lockstep: time from publishing a state to receiving the command answering it [ns].
+    pub round_trip_ns: hdrhistogram::Histogram<u64>,
     sensors: Sensors,
     clock_mode: u32,
     flags: [u32; 2],
@@ -61,6 +63,8 @@ impl Session {
             counters: TimingCounters::default(),
             table: CharacteristicsAccumulator::default(),
             trace,
+            round_trip_ns: hdrhistogram::Histogram::new_with_bounds(1, 60_000_000_000, 3)
+                .expect("valid histogram bounds"),
             sensors,
             clock_mode,
             flags: [0; 2],
@@ -111,7 +115,7 @@ impl Session {
             .sensors
             .state(&self.plant, self.clock_mode, self.flags, &self.counters);
         st.plant_flags = plant_flags;
-        self.ports.publish_state(&st)?;
+        st.publish_monotonic_ns = self.ports.publish_state(&st)?;
         Ok(st)
     }
 

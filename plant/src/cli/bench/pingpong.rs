@@ -1,0 +1,268 @@
+//! Baselines of the latency benchmark, with the plant's payload sizes (a `PlantState` out, a
+//! `ControllerCommand` back): a bare iceoryx2 publish-subscribe ping-pong between two processes
+//! (the floor of this transport) and a UDP ping-pong over loopback (what a socket-based
+//! co-simulation gives). Both sides busy-poll.
+
+use crane_controller_sdk::clock::monotonic_ns;
+use crane_controller_sdk::wire::{self, ControllerCommand, PlantState};
+use hdrhistogram::Histogram;
+use iceoryx2::prelude::*;
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+const PING: &str = "bench/ping";
+const PONG: &str = "bench/pong";
+
+fn hist() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, 60_000_000_000, 3).expect("valid histogram bounds")
+}
+
+fn node(instance: &str) -> anyhow::Result<Node<ipc::Service>> {
+    let config = wire::instance_config(instance)?;
+    std::fs::create_dir_all(wire::instance_root(instance))?;
+    Ok(NodeBuilder::new()
+        .config(&config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow::anyhow!("node: {e:?}"))?)
+}
+
+fn service_name(n: &str) -> anyhow::Result<ServiceName> {
+    n.try_into()
+        .map_err(|e| anyhow::anyhow!("service name {n}: {e:?}"))
+}
+
+/// The ping side: `count` round trips after `warmup`; returns the round-trip histogram.
+pub fn iceoryx2_ping(instance: &str, count: u64, warmup: u64) -> anyhow::Result<Histogram<u64>> {
+    let node = node(instance)?;
+    let err = |e: &dyn std::fmt::Debug| anyhow::anyhow!("iceoryx2: {e:?}");
+    let ping = node
+        .service_builder(&service_name(PING)?)
+        .publish_subscribe::<PlantState>()
+        .open_or_create()
+        .map_err(|e| err(&e))?
+        .publisher_builder()
+        .create()
+        .map_err(|e| err(&e))?;
+    let pong = node
+        .service_builder(&service_name(PONG)?)
+        .publish_subscribe::<ControllerCommand>()
+        .open_or_create()
+        .map_err(|e| err(&e))?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| err(&e))?;
+    let mut h = hist();
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let mut k: u64 = 0;
+    let mut state = PlantState::default();
+    // Wait for the pong side to answer once before measuring.
+    while k < count + warmup {
+        state.period_index = k;
+        let t0 = monotonic_ns();
+        ping.loan_uninit()
+            .map_err(|e| err(&e))?
+            .write_payload(state)
+            .send()
+            .map_err(|e| err(&e))?;
+        let spin_until = monotonic_ns() + 50_000_000;
+        loop {
+            if let Some(s) = pong.receive().map_err(|e| err(&e))? {
+                if s.answers_period == k {
+                    let t1 = monotonic_ns();
+                    if k >= warmup {
+                        let _ = h.record((t1 - t0).max(1));
+                    }
+                    k += 1;
+                    break;
+                }
+            }
+            if monotonic_ns() > spin_until {
+                break; // resend (the pong side may not be connected yet)
+            }
+            std::hint::spin_loop();
+        }
+        anyhow::ensure!(
+            Instant::now() < deadline,
+            "iceoryx2 ping-pong: no answer from the pong process"
+        );
+    }
+    Ok(h)
+}
+
+/// The pong side: answer `count + warmup` pings, then exit.
+pub fn iceoryx2_pong(instance: &str, total: u64) -> anyhow::Result<()> {
+    let node = node(instance)?;
+    let err = |e: &dyn std::fmt::Debug| anyhow::anyhow!("iceoryx2: {e:?}");
+    let ping = node
+        .service_builder(&service_name(PING)?)
+        .publish_subscribe::<PlantState>()
+        .open_or_create()
+        .map_err(|e| err(&e))?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| err(&e))?;
+    let pong = node
+        .service_builder(&service_name(PONG)?)
+        .publish_subscribe::<ControllerCommand>()
+        .open_or_create()
+        .map_err(|e| err(&e))?
+        .publisher_builder()
+        .create()
+        .map_err(|e| err(&e))?;
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut answered = 0;
+    while answered < total && Instant::now() < deadline {
+        if let Some(s) = ping.receive().map_err(|e| err(&e))? {
+            let cmd = ControllerCommand {
+                answers_period: s.period_index,
+                ..Default::default()
+            };
+            pong.loan_uninit()
+                .map_err(|e| err(&e))?
+                .write_payload(cmd)
+                .send()
+                .map_err(|e| err(&e))?;
+            answered += 1;
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+    Ok(())
+}
+
+const STATE_BYTES: usize = std::mem::size_of::<PlantState>();
+const COMMAND_BYTES: usize = std::mem::size_of::<ControllerCommand>();
+
+/// UDP ping side on loopback: `count` round trips to `peer` after `warmup`.
+pub fn udp_ping(
+    socket: &UdpSocket,
+    peer: &str,
+    count: u64,
+    warmup: u64,
+) -> anyhow::Result<Histogram<u64>> {
+    socket.set_nonblocking(true)?;
+    let mut h = hist();
+    let out = [0u8; STATE_BYTES];
+    let mut buf = [0u8; 2048];
+    let mut k = 0u64;
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while k < count + warmup {
+        let mut msg = out;
+        msg[..8].copy_from_slice(&k.to_le_bytes());
+        let t0 = monotonic_ns();
+        socket.send_to(&msg, peer)?;
+        let resend_at = monotonic_ns() + 50_000_000;
+        loop {
+            match socket.recv(&mut buf) {
+                Ok(n) if n >= 8 && u64::from_le_bytes(buf[..8].try_into().unwrap()) == k => {
+                    let t1 = monotonic_ns();
+                    if k >= warmup {
+                        let _ = h.record((t1 - t0).max(1));
+                    }
+                    k += 1;
+                    break;
+                }
+                Ok(_) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => std::hint::spin_loop(),
+                Err(e) => return Err(e.into()),
+            }
+            if monotonic_ns() > resend_at {
+                break;
+            }
+        }
+        anyhow::ensure!(
+            Instant::now() < deadline,
+            "UDP ping-pong: no answer from the pong process"
+        );
+    }
+    Ok(h)
+}
+
+/// UDP ping side with blocking receives, as a socket-based co-simulation usually waits.
+pub fn udp_ping_blocking(
+    socket: &UdpSocket,
+    peer: &str,
+    count: u64,
+    warmup: u64,
+) -> anyhow::Result<Histogram<u64>> {
+    socket.set_nonblocking(false)?;
+    socket.set_read_timeout(Some(Duration::from_millis(50)))?;
+    let mut h = hist();
+    let out = [0u8; STATE_BYTES];
+    let mut buf = [0u8; 2048];
+    let mut k = 0u64;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while k < count + warmup {
+        let mut msg = out;
+        msg[..8].copy_from_slice(&k.to_le_bytes());
+        let t0 = monotonic_ns();
+        socket.send_to(&msg, peer)?;
+        loop {
+            match socket.recv(&mut buf) {
+                Ok(n) if n >= 8 && u64::from_le_bytes(buf[..8].try_into().unwrap()) == k => {
+                    let t1 = monotonic_ns();
+                    if k >= warmup {
+                        let _ = h.record((t1 - t0).max(1));
+                    }
+                    k += 1;
+                    break;
+                }
+                Ok(_) => {}
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                    ) =>
+                {
+                    break
+                }
+                Err(e) => return Err(e.into()),
+            }
+        }
+        anyhow::ensure!(
+            Instant::now() < deadline,
+            "UDP ping-pong: no answer from the pong process"
+        );
+    }
+    Ok(h)
+}
+
+/// UDP pong side with a blocking receive.
+pub fn udp_pong_blocking(socket: &UdpSocket, total: u64) -> anyhow::Result<()> {
+    socket.set_read_timeout(Some(Duration::from_secs(10)))?;
+    let mut buf = [0u8; 2048];
+    let mut answer = [0u8; COMMAND_BYTES];
+    for _ in 0..total {
+        let Ok((n, from)) = socket.recv_from(&mut buf) else {
+            break;
+        };
+        if n >= 8 {
+            answer[..8].copy_from_slice(&buf[..8]);
+            socket.send_to(&answer, from)?;
+        }
+    }
+    Ok(())
+}
+
+/// UDP pong side: echo a command-sized answer to each ping, `total` times.
+pub fn udp_pong(socket: &UdpSocket, total: u64) -> anyhow::Result<()> {
+    socket.set_nonblocking(true)?;
+    let mut buf = [0u8; 2048];
+    let mut answer = [0u8; COMMAND_BYTES];
+    let mut answered = 0;
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while answered < total && Instant::now() < deadline {
+        match socket.recv_from(&mut buf) {
+            Ok((n, from)) if n >= 8 => {
+                answer[..8].copy_from_slice(&buf[..8]);
+                socket.send_to(&answer, from)?;
+                answered += 1;
+            }
+            Ok(_) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => std::hint::spin_loop(),
+            Err(e) => return Err(e.into()),
+        }
+    }
+    Ok(())
+}
