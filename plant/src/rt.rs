@@ -49,9 +49,14 @@ pub struct RtSetup {
     pub fifo_priority: Option<i32>,
 }
 
-/// Lock memory and ask for SCHED_FIFO at `priority`; both need privileges and are skipped
-/// silently (reported in the result) without them.
+/// Lock memory, set the timer slack to 1 ns (the default 50 µs slack makes every sleep up to
+/// 50 µs late) and ask for SCHED_FIFO at `priority`; locking and FIFO need privileges and are
+/// skipped (reported in the result) without them.
 pub fn setup_realtime(priority: Option<i32>) -> RtSetup {
+    // SAFETY: PR_SET_TIMERSLACK takes one integer argument; failure leaves the default slack.
+    unsafe {
+        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
+    }
     // SAFETY: mlockall only takes flags; failure is reported through the return value.
     let memory_locked = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0;
     let fifo_priority = priority.and_then(|p| {
@@ -69,4 +74,13 @@ pub fn setup_realtime(priority: Option<i32>) -> RtSetup {
 /// A `Duration` in nanoseconds, saturating.
 pub fn ns(d: Duration) -> u64 {
     d.as_nanos().min(u128::from(u64::MAX)) as u64
+}
+
+/// Restore the default SIGPIPE action, so that `crane-plant params | head` ends quietly
+/// instead of panicking on a closed stdout (Rust ignores SIGPIPE by default).
+pub fn default_sigpipe() {
+    // SAFETY: setting a signal's disposition to SIG_DFL installs no handler code.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
 }

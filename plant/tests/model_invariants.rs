@@ -273,3 +273,59 @@ fn paper_scenario_reaches_rated_region_and_is_in_the_papers_range() {
         assert!((ours / paper - 1.0).abs() < 0.3, "{ours} vs paper {paper}");
     }
 }
+
+#[test]
+fn overcurrent_trips_a_running_drive_and_the_energy_balance_still_closes() {
+    let mut p = PlantParams::default();
+    p.derricking_drive.inverter.overcurrent_trip_a = 50.0; // below the 73 A inrush
+    let mut plant = Plant::new(&p).unwrap();
+    let grid = GridSource::new(&p.grid);
+    let mut tripped_at = None;
+    for _ in 0..(1.0 / p.simulation.dt_s) as u64 {
+        if plant.at_control_boundary() {
+            plant.apply_commands(grid.commands(plant.time()));
+        }
+        plant.step();
+        let inv = plant.inverter(DriveId::Derricking);
+        if tripped_at.is_none() && inv.fault() == crane_plant::model::Fault::Overcurrent {
+            tripped_at = Some(plant.time());
+        }
+    }
+    let t = tripped_at.expect("derricking drive tripped on over-current");
+    assert!(t < 0.05, "inrush trips within the first cycles: {t} s");
+    // Latched: still tripped after a second of enabled commands; the other drive runs.
+    let d = plant.inverter(DriveId::Derricking);
+    assert_eq!(d.status(), crane_plant::model::InverterStatus::Tripped);
+    assert!(d.brake_engaged());
+    let i = plant.drive_outputs(DriveId::Derricking).stator_current;
+    assert!(i[0].hypot(i[1]) < 1e-3, "current decayed: {i:?}");
+    assert_eq!(
+        plant.inverter(DriveId::Slewing).status(),
+        crane_plant::model::InverterStatus::Running
+    );
+    assert!(plant.energy_balance().residual_rel().abs() < 1e-4);
+}
+
+#[test]
+fn wind_work_enters_the_energy_balance() {
+    let p = conservative_params();
+    let mut plant = Plant::new(&p).unwrap();
+    plant.set_disturbance(Disturbance {
+        slewing_torque_nm: 5e4,
+        load_radial_force_n: 800.0,
+        load_tangential_force_n: -500.0,
+    });
+    for _ in 0..(20.0 / p.simulation.dt_s) as u64 {
+        plant.step();
+    }
+    let e = plant.energy_balance();
+    assert!(e.external_j.abs() > 1e3, "the wind did work: {e:?}");
+    assert!(e.input_j.abs() < 1e-9, "drives off: {e:?}");
+    // Without losses, all the wind's work is stored.
+    assert!(
+        (e.stored_change_j - e.external_j).abs() < 1e-6 * e.external_j.abs(),
+        "{e:?}"
+    );
+    // The radial force pushes the load outward.
+    assert!(plant.crane_outputs().sway_along_rad < 0.0);
+}

@@ -125,7 +125,7 @@ pub struct CraneState {
     pub sway_along_rad: f64,
     /// Sway perpendicular to the boom x(φ − ψ)/H [rad].
     pub sway_perpendicular_rad: f64,
-    /// Total sway angle ϑ (paper eq. 1) [rad].
+    /// Total sway angle ϑ = d/H, d the exact horizontal trolley–load distance [rad].
     pub sway_total_rad: f64,
     /// Elastic-viscous force in the derricking rope [N].
     pub rope_force_n: f64,

@@ -59,7 +59,7 @@ pub struct InverterStage {
     trip_current: f64,
     off_resistance: f64,
     held: VoltageCommand,
-    delayed: VoltageCommand,
+    delayed: (VoltageCommand, bool),
     fault: Fault,
     clamped: bool,
 }
@@ -73,7 +73,7 @@ impl InverterStage {
             trip_current: p.overcurrent_trip_a,
             off_resistance: p.off_state_resistance_ohm,
             held: VoltageCommand::default(),
-            delayed: VoltageCommand::default(),
+            delayed: (VoltageCommand::default(), false),
             fault: Fault::None,
             clamped: false,
         }
@@ -110,13 +110,15 @@ impl InverterStage {
         } else {
             (cmd, CommandOutcome::Applied)
         };
-        let effective = if self.delay {
-            std::mem::replace(&mut self.delayed, checked)
+        let clamped = outcome == CommandOutcome::Clamped;
+        // The clamp flag travels with the command it belongs to.
+        let (effective, effective_clamped) = if self.delay {
+            std::mem::replace(&mut self.delayed, (checked, clamped))
         } else {
-            checked
+            (checked, clamped)
         };
         self.take(effective);
-        self.clamped = outcome == CommandOutcome::Clamped;
+        self.clamped = effective_clamped;
         outcome
     }
 
@@ -163,7 +165,7 @@ impl InverterStage {
         self.fault
     }
 
-    /// Whether the last command was clamped to the voltage limit.
+    /// Whether the command in force was clamped to the voltage limit.
     pub fn limit_active(&self) -> bool {
         self.clamped
     }

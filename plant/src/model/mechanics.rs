@@ -194,11 +194,11 @@ pub fn sway_perpendicular(q: &Coordinates, h: f64) -> f64 {
     q[idx::X] * (q[idx::PHI] - q[idx::PSI]) / h
 }
 
-/// Total sway angle ϑ of the paper's equation (1) [rad].
+/// Total sway angle ϑ = d/H [rad], from the exact horizontal distance d between trolley and
+/// load, d² = z² + x² − 2zx·cos(φ − ψ). (The paper's equation (1) is a small-angle expansion of
+/// this whose cross term carries a sign typo.)
 pub fn sway_total(q: &Coordinates, h: f64) -> f64 {
     let (x, z) = (q[idx::X], q[idx::Z]);
-    let d = q[idx::PHI] - q[idx::PSI];
-    let a = z - x;
-    let arg = a * a + x * x * d * d + 2.0 * a * x * d * (-d / 2.0).sin();
-    arg.max(0.0).sqrt() / h
+    let d2 = z * z + x * x - 2.0 * z * x * (q[idx::PHI] - q[idx::PSI]).cos();
+    d2.max(0.0).sqrt() / h
 }

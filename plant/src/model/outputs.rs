@@ -36,7 +36,7 @@ pub struct CraneOutputs {
     pub sway_along_rad: f64,
     /// Sway perpendicular to the boom x(φ − ψ)/H [rad].
     pub sway_perpendicular_rad: f64,
-    /// Total sway angle ϑ, paper eq. (1) [rad].
+    /// Total sway angle ϑ = d/H from the exact trolley–load distance [rad].
     pub sway_total_rad: f64,
     /// Elastic-viscous rope force C3(rβ−z) + b3(rβ̇−ż) [N].
     pub rope_force_n: f64,

@@ -246,11 +246,12 @@ pub fn fastest_mode(p: &PlantParams) -> (f64, String) {
     ] {
         let m = InductionMachine::new(&d.motor);
         let r_off = d.inverter.off_state_resistance_ohm;
-        let electrical =
-            (m.r1 + r_off + m.kr * m.kr * m.r2) / m.sigma_l1 + m.r2 / m.l2 + m.p * 2.0 * PI * 100.0;
+        let electrical = (m.r1 + r_off + m.kr * m.kr * m.r2) / m.sigma_l1
+            + m.r2 / m.l2
+            + m.p * 2.0 * PI * p.grid.frequency_hz.max(100.0);
         modes.push((electrical, format!("the {name} motor's stator transient")));
         // Peak torque at standstill for the gear-efficiency and brake regularisations.
-        let (breakdown, _) = m.breakdown(p.grid.amplitude() / 2f64.sqrt(), 2.0 * PI * 50.0);
+        let (breakdown, _) = m.breakdown(p.grid.amplitude() / 2f64.sqrt(), p.grid.omega());
         let m_peak = 3.0 * breakdown.max(d.brake_torque_nm);
         let eta = d.gear_efficiency;
         let u2 = d.gear_ratio * d.gear_ratio;

@@ -20,10 +20,12 @@ pub struct RealtimeOptions {
 }
 
 impl Default for RealtimeOptions {
+    /// Busy-wait up to 1 ms before each deadline: at the default 100 µs control period the loop
+    /// never sleeps and owns one core (sleeping on a VM costs tens of µs of wake-up jitter).
     fn default() -> Self {
         Self {
             command_window: 0.5,
-            spin_ns: 50_000,
+            spin_ns: 1_000_000,
         }
     }
 }
