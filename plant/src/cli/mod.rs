@@ -1,6 +1,7 @@
 //! Command-line interface: one file per subcommand.
 
 mod bench;
+mod demo;
 mod motor_fit;
 mod params;
 mod serve;
@@ -18,6 +19,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Plant and vf-controller as two processes: the paper's manoeuvre with V/f soft starts.
+    Demo(demo::Args),
     /// Run the paper's scenario offline (both motors direct-on-line from rest).
     Simulate(simulate::Args),
     /// Print the effective parameter set as TOML (defaults, or a config file laid over them).
@@ -38,5 +41,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::MotorFit(a) => motor_fit::run(a),
         Command::Serve(a) => serve::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Demo(a) => demo::run(a),
     }
 }
