@@ -6,6 +6,7 @@
 pub mod config;
 pub mod model;
 pub mod offline;
+pub mod plot;
 pub mod report;
 pub mod rt;
 pub mod server;

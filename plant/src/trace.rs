@@ -3,6 +3,8 @@
 //! thread so that recording never stalls a real-time loop: a full queue drops the row and counts
 //! it instead of waiting.
 
+pub mod read;
+
 use crate::model::{DriveId, InverterStatus, Plant};
 use std::fs::File;
 use std::io::{BufWriter, Write};

@@ -4,6 +4,8 @@ mod bench;
 mod demo;
 mod motor_fit;
 mod params;
+mod plot;
+mod report;
 mod serve;
 mod simulate;
 
@@ -23,6 +25,10 @@ enum Command {
     Demo(demo::Args),
     /// Run the paper's scenario offline (both motors direct-on-line from rest).
     Simulate(simulate::Args),
+    /// PNG figures of a CSV trace: speeds (paper Figs. 2-3), power (Fig. 4), motor torque, current.
+    Plot(plot::Args),
+    /// Table 1 computed from a CSV trace (exact for a trace of every plant step).
+    Report(report::Args),
     /// Print the effective parameter set as TOML (defaults, or a config file laid over them).
     Params(params::Args),
     /// Serve the plant to an external controller over iceoryx2 (HIL).
@@ -38,6 +44,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate::run(a),
         Command::Params(a) => params::run(a),
+        Command::Plot(a) => plot::run(a),
+        Command::Report(a) => report::run(a),
         Command::MotorFit(a) => motor_fit::run(a),
         Command::Serve(a) => serve::run(a),
         Command::Bench(a) => bench::run(a),

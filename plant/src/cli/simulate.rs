@@ -25,6 +25,10 @@ pub struct Args {
     /// Write the JSON report here.
     #[arg(long)]
     report_json: Option<PathBuf>,
+    /// After the run, plot its trace as PNG figures into this folder (see `crane-plant plot`);
+    /// without --trace the trace is written to DIR/trace.csv.
+    #[arg(long, value_name = "DIR")]
+    plots: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
@@ -41,9 +45,18 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let trace_every = ((1.0 / a.trace_rate) / params.simulation.dt_s)
         .round()
         .max(1.0) as u64;
+    let trace_path = match (&a.trace, &a.plots) {
+        (Some(p), _) => Some(p.clone()),
+        (None, Some(dir)) => {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+            Some(dir.join("trace.csv"))
+        }
+        (None, None) => None,
+    };
     let opts = OfflineOptions {
         duration_s: a.duration,
-        trace: a.trace.clone(),
+        trace: trace_path.clone(),
         trace_every,
     };
     let result = simulate(&params, &opts, |_| {})?;
@@ -63,13 +76,16 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "energy: input {:.1} J, stored change {:.1} J, dissipated {:.1} J, residual {:.2e} (relative)",
         e.input_j, e.stored_change_j, e.dissipated_j, e.residual_rel
     );
-    if let (Some(p), Some(t)) = (&a.trace, &result.trace) {
+    if let (Some(p), Some(t)) = (&trace_path, &result.trace) {
         println!("trace: {} rows -> {}", t.rows, p.display());
     }
     if let Some(p) = &a.report_json {
         std::fs::write(p, serde_json::to_string_pretty(r)? + "\n")
             .map_err(|e| anyhow::anyhow!("cannot write report {}: {e}", p.display()))?;
         println!("report: {}", p.display());
+    }
+    if let (Some(dir), Some(p)) = (&a.plots, &trace_path) {
+        super::plot::plot(p, dir)?;
     }
     Ok(())
 }

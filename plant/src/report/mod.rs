@@ -1,6 +1,7 @@
 //! Run reports: the paper's Table 1 characteristics and the energy balance, as JSON and text.
 
 pub mod characteristics;
+pub mod from_trace;
 
 pub use characteristics::{Characteristics, CharacteristicsAccumulator, Sample};
 

@@ -38,6 +38,9 @@ enum What {
         /// Wall-clock duration [s].
         #[arg(long, default_value_t = 60.0)]
         duration: f64,
+        /// Run the plant with SCHED_FIFO at this priority (needs privileges).
+        #[arg(long)]
+        rt_priority: Option<i32>,
     },
     /// All three.
     All {
@@ -92,13 +95,16 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         What::Latency { count } => {
             out.insert("latency".into(), bench_latency(count)?);
         }
-        What::Realtime { duration } => {
-            out.insert("realtime".into(), bench_realtime(duration)?);
+        What::Realtime {
+            duration,
+            rt_priority,
+        } => {
+            out.insert("realtime".into(), bench_realtime(duration, rt_priority)?);
         }
         What::All { count, duration } => {
             out.insert("step".into(), bench_step(2_000_000)?);
             out.insert("latency".into(), bench_latency(count)?);
-            out.insert("realtime".into(), bench_realtime(duration)?);
+            out.insert("realtime".into(), bench_realtime(duration, None)?);
         }
     }
     out.insert("machine".into(), machine());
@@ -320,9 +326,14 @@ fn bench_latency(count: u64) -> anyhow::Result<Value> {
     Ok(Value::Object(modes))
 }
 
-fn bench_realtime(duration: f64) -> anyhow::Result<Value> {
+fn bench_realtime(duration: f64, rt_priority: Option<i32>) -> anyhow::Result<Value> {
     let d = format!("{duration}");
-    let r = serve_with_echo("realtime", &["--clock", "realtime", "--duration", &d])?;
+    let prio = rt_priority.map(|p| p.to_string());
+    let mut args = vec!["--clock", "realtime", "--duration", &d];
+    if let Some(p) = &prio {
+        args.extend(["--rt-priority", p.as_str()]);
+    }
+    let r = serve_with_echo("realtime", &args)?;
     let c = &r["counters"];
     let steps = r["steps"].as_u64().unwrap_or(0);
     let periods = (steps / 2).max(1);
@@ -339,6 +350,7 @@ fn bench_realtime(duration: f64) -> anyhow::Result<Value> {
         "jitter_p99_ns": r["wakeup_latency_ns"]["p99_ns"],
         "jitter_p999_ns": r["wakeup_latency_ns"]["p999_ns"],
         "jitter_max_ns": r["wakeup_latency_ns"]["max_ns"],
+        "rt_priority": rt_priority,
     });
     println!("realtime: {v}");
     let _ = Path::new("");
