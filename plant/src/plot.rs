@@ -465,9 +465,16 @@ fn legend_corner(
 /// Tick label formatter for an axis of `span` with about `ticks` labels: as many decimals as
 /// the tick spacing needs, scientific notation for very small or very large spacings.
 fn tick_format(span: f64, ticks: u32) -> impl Fn(f64) -> String {
-    let step = (span / ticks.max(1) as f64).abs();
-    let mag = if step > 0.0 && step.is_finite() {
-        step.log10().floor() as i32
+    // plotters puts ticks at multiples of 1, 2 or 5 × 10^k, at most `ticks` of them.
+    let raw = (span / ticks.saturating_sub(1).max(1) as f64).abs();
+    let mag = if raw > 0.0 && raw.is_finite() {
+        let p = raw.log10().floor();
+        let nice = [1.0, 2.0, 5.0, 10.0]
+            .into_iter()
+            .map(|m| m * 10f64.powf(p))
+            .find(|s| *s >= raw * (1.0 - 1e-9))
+            .unwrap_or(10f64.powf(p + 1.0));
+        nice.log10().floor() as i32
     } else {
         0
     };
