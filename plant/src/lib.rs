@@ -7,6 +7,7 @@ pub mod config;
 pub mod model;
 pub mod offline;
 pub mod plot;
+pub mod record;
 pub mod report;
 pub mod rt;
 pub mod server;

@@ -134,3 +134,95 @@ pub fn simulate(
         trace,
     })
 }
+
+/// Why a replay failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The record could not be read.
+    #[error(transparent)]
+    Record(#[from] crate::record::RecordError),
+    /// The run could not be set up or traced.
+    #[error(transparent)]
+    Simulate(#[from] SimulateError),
+    /// Entries out of order.
+    #[error("record entry {index} is for period {found}, expected period {expected}")]
+    OutOfOrder {
+        /// Entry index.
+        index: usize,
+        /// Period found.
+        found: u64,
+        /// Period expected.
+        expected: u64,
+    },
+}
+
+/// Re-run a recorded server run without its controller: the same commands and trips in the
+/// same periods, through the same model operations as the server (`apply_commands`, the
+/// timeout trips, then the period's plant steps with Table 1 and trace rows).
+pub fn replay(
+    rec: &crate::record::Recording,
+    trace: Option<&std::path::Path>,
+    trace_every: u64,
+) -> Result<OfflineResult, ReplayError> {
+    use crate::server::wire_map::voltage_command;
+    let mut plant = Plant::new(&rec.params).map_err(SimulateError::from)?;
+    let mut tracer = trace
+        .map(|p| TraceRecorder::create(p, 4096))
+        .transpose()
+        .map_err(SimulateError::from)?;
+    let every = trace_every.max(1);
+    if let Some(t) = tracer.as_mut() {
+        t.push_blocking(row(&plant));
+    }
+    let mut table = CharacteristicsAccumulator::default();
+    let start = Instant::now();
+    for (index, e) in rec.entries.iter().enumerate() {
+        if e.period != plant.period_index() {
+            return Err(ReplayError::OutOfOrder {
+                index,
+                found: e.period,
+                expected: plant.period_index(),
+            });
+        }
+        if let Some(cmd) = &e.command {
+            plant.apply_commands([
+                voltage_command(&cmd.slewing),
+                voltage_command(&cmd.derricking),
+            ]);
+        }
+        for d in DriveId::ALL {
+            if e.trips[d.index()] {
+                plant
+                    .inverter_mut(d)
+                    .trip(crate::model::Fault::CommandTimeout);
+            }
+        }
+        for _ in 0..plant.steps_per_period() {
+            plant.step();
+            table.add(&sample(&plant));
+            if let Some(t) = tracer.as_mut() {
+                if plant.step_index() % every == 0 {
+                    t.push_blocking(row(&plant));
+                }
+            }
+        }
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    let trace = tracer
+        .map(TraceRecorder::finish)
+        .transpose()
+        .map_err(SimulateError::from)?;
+    let report = RunReport {
+        duration_s: plant.time(),
+        dt_s: plant.dt(),
+        steps: plant.step_index(),
+        wall_s,
+        characteristics: table.finish(),
+        energy: plant.energy_balance().into(),
+    };
+    Ok(OfflineResult {
+        report,
+        plant,
+        trace,
+    })
+}

@@ -412,13 +412,14 @@ fn draw_figure(
             .map_err(|x| e(&x))?
             .label(c.label)
             .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 28, y)], color.stroke_width(4))
+                PathElement::new(vec![(x, y), (x + 26, y)], color.stroke_width(4))
             });
     }
     chart
         .configure_series_labels()
         .position(legend_corner(&series, (t0, t1), (y0, y1)))
         .label_font(font(20.0, FontStyle::Normal))
+        .legend_area_size(40)
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
         .margin(12)
@@ -502,7 +503,7 @@ fn padded_time(t: &[f64]) -> (f64, f64) {
     let finite = || t.iter().copied().filter(|v| v.is_finite());
     let lo = finite().fold(f64::INFINITY, f64::min);
     let hi = finite().fold(f64::NEG_INFINITY, f64::max);
-    if !(lo < hi) {
+    if lo >= hi {
         let c = if lo.is_finite() { lo } else { 0.0 };
         return (c, c + 1.0);
     }

@@ -20,6 +20,9 @@ fn run_pair(
     let report = inst.path("plant.json");
     let trace = inst.path("plant.csv");
     let plant = inst.spawn_plant(&[
+        // Drives must not trip because this shared machine stalled a process for 100 ms.
+        "--command-timeout-ms",
+        "5000",
         "--duration",
         duration,
         "--report-json",

@@ -34,6 +34,8 @@ fn lockstep_dol_through_the_hil_path_reproduces_simulate_bit_for_bit() {
     );
 
     let plant = inst.spawn_plant(&[
+        "--command-timeout-ms",
+        "5000",
         "--duration",
         "1.0",
         "--trace-rate",
@@ -293,4 +295,97 @@ fn realtime_mode_runs_paced_and_counts_its_commands() {
     assert!(on_time > 0, "{r}");
     assert!(on_time + missing <= 10_000, "each period counted once: {r}");
     assert!(r["wakeup_latency_ns"]["count"].as_u64().unwrap() >= 10_000);
+}
+
+#[test]
+fn demo_runs_plant_and_vf_controller_and_ends_cleanly() {
+    let mut inst = Instance::new("demo");
+    let mut cmd = Command::new(bin("crane-plant"));
+    cmd.args(["demo", "--duration", "3", "--instance", &inst.name.clone()]);
+    let k = inst.spawn("demo", cmd);
+    let out = inst.wait(k, LONG);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(
+        text.contains("30000 on time") && text.contains("0 missing"),
+        "{text}"
+    );
+    assert!(
+        text.contains("Table 1") && text.contains("demo: done"),
+        "{text}"
+    );
+    // The demo removed its instance's shared memory.
+    let prefix = crane_controller_sdk::wire::instance_prefix(&inst.name);
+    let left: Vec<_> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .collect();
+    assert!(left.is_empty(), "shared memory left behind: {left:?}");
+}
+
+#[test]
+fn replay_of_a_recorded_run_reproduces_it_bit_for_bit() {
+    let mut inst = Instance::new("replay");
+    let (rec, hil_trace, hil_report) = (
+        inst.path("run.rec"),
+        inst.path("hil.csv"),
+        inst.path("hil.json"),
+    );
+    let (re_trace, re_report) = (inst.path("replay.csv"), inst.path("replay.json"));
+    // The controller stops at 1 s; the plant trips the drives on the timeout and runs on
+    // orphaned to 2 s: the record holds commands, missing periods and trips.
+    let plant = inst.spawn_plant(&[
+        "--duration",
+        "2.0",
+        "--command-timeout-ms",
+        "50",
+        "--trace-rate",
+        "20000",
+        "--trace",
+        hil_trace.to_str().unwrap(),
+        "--report-json",
+        hil_report.to_str().unwrap(),
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    let ctrl = inst.spawn_controller("foc-controller", &["--until", "1.0"]);
+    let c = inst.wait(ctrl, LONG);
+    assert!(c.status.success(), "{}", stderr(&c));
+    let p = inst.wait(plant, LONG);
+    assert!(p.status.success(), "{}", stderr(&p));
+    let hil = json(&hil_report);
+    assert!(
+        hil["counters"]["command_timeouts"].as_u64().unwrap() >= 2,
+        "{hil}"
+    );
+    assert!(
+        hil["counters"]["missing_commands"].as_u64().unwrap() > 0,
+        "{hil}"
+    );
+
+    let out = Command::new(bin("crane-plant"))
+        .arg("replay")
+        .arg(&rec)
+        .args(["--trace-rate", "20000", "--trace"])
+        .arg(&re_trace)
+        .arg("--report-json")
+        .arg(&re_report)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let a = std::fs::read_to_string(&hil_trace).unwrap();
+    let b = std::fs::read_to_string(&re_trace).unwrap();
+    assert_eq!(a.lines().count(), 40_002);
+    if a != b {
+        let first = a.lines().zip(b.lines()).position(|(x, y)| x != y);
+        panic!("replay differs from the recorded run, first at line {first:?}");
+    }
+    let re = json(&re_report);
+    assert_eq!(hil["characteristics"], re["characteristics"]);
+    assert_eq!(hil["energy"], re["energy"]);
 }

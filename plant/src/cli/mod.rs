@@ -5,6 +5,7 @@ mod demo;
 mod motor_fit;
 mod params;
 mod plot;
+mod replay;
 mod report;
 mod serve;
 mod simulate;
@@ -23,6 +24,8 @@ pub struct Cli {
 enum Command {
     /// Plant and vf-controller as two processes: the paper's manoeuvre with V/f soft starts.
     Demo(demo::Args),
+    /// Re-run a recorded server run (`serve --record`) without its controller.
+    Replay(replay::Args),
     /// Run the paper's scenario offline (both motors direct-on-line from rest).
     Simulate(simulate::Args),
     /// PNG figures of a CSV trace: speeds (paper Figs. 2-3), power (Fig. 4), motor torque, current.
@@ -50,5 +53,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Serve(a) => serve::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Replay(a) => replay::run(a),
     }
 }

@@ -21,8 +21,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 
 /// Plot `trace` into `out` and list the files; shared with `simulate --plots`.
 pub fn plot(trace: &Path, out: &Path) -> anyhow::Result<()> {
-    let files =
-        plot_trace(trace, out).with_context(|| format!("cannot plot trace {}", trace.display()))?;
+    let files = plot_trace(trace, out).context("cannot plot")?;
     println!(
         "figures ({FIGURE_WIDTH}x{FIGURE_HEIGHT} px) from {}:",
         trace.display()

@@ -16,8 +16,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let r = characteristics_from_trace(&a.trace)
-        .with_context(|| format!("cannot compute Table 1 from {}", a.trace.display()))?;
+    let r = characteristics_from_trace(&a.trace).context("cannot compute Table 1")?;
     let steps = r
         .last_step
         .map(|s| format!(" up to step {s}"))

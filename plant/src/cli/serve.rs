@@ -39,6 +39,9 @@ pub struct Args {
     /// Write the JSON report here.
     #[arg(long)]
     report_json: Option<PathBuf>,
+    /// Record the applied command stream here, for `crane-plant replay`.
+    #[arg(long)]
+    record: Option<PathBuf>,
     /// Realtime: ask for SCHED_FIFO at this priority and lock memory (needs privileges).
     #[arg(long)]
     rt_priority: Option<i32>,
@@ -68,6 +71,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     opts.command_timeout = Duration::from_secs_f64(a.command_timeout_ms / 1000.0);
     opts.realtime.command_window = a.command_window;
     opts.trace = a.trace.clone();
+    opts.record = a.record.clone();
     opts.trace_every = ((1.0 / a.trace_rate) / params.simulation.dt_s)
         .round()
         .max(1.0) as u64;

@@ -1,8 +1,8 @@
 //! Lockstep: publish the state of period k, wait for the command answering k, apply it, advance.
 //! Deterministic: the trajectory depends only on the commands, never on timing.
 
-use super::ports::PortsError;
 use super::session::Session;
+use super::ServeError;
 use super::WaitKind;
 use std::time::Duration;
 
@@ -17,7 +17,7 @@ pub const ROUND_TRIP_WARMUP: u64 = 1000;
 /// commands stop for the command timeout, the drives trip and the plant, orphaned, runs on at
 /// real-time pace (one period per control period of wall time) until a controller answers
 /// again; then lockstep resumes.
-pub fn run(s: &mut Session, wait: WaitKind) -> Result<(), PortsError> {
+pub fn run(s: &mut Session, wait: WaitKind) -> Result<(), ServeError> {
     let period_ns = (s.plant.params().simulation.control_period_s * 1e9).round() as u64;
     let mut orphan_deadline: Option<u64> = None;
     let mut housekeeping_at = s.now();
@@ -79,7 +79,8 @@ pub fn run(s: &mut Session, wait: WaitKind) -> Result<(), PortsError> {
                 orphan_deadline = Some(give_up_at.max(now.saturating_sub(period_ns)) + period_ns);
             }
         }
-        s.check_timeouts(now);
+        let trips = s.check_timeouts(now);
+        s.record(got.as_ref(), trips)?;
         s.advance_period();
     }
     Ok(())

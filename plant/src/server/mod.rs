@@ -55,6 +55,8 @@ pub struct ServeOptions {
     pub trace: Option<PathBuf>,
     /// Trace every n-th plant step.
     pub trace_every: u64,
+    /// Record the applied command stream here (for `crane-plant replay`).
+    pub record: Option<PathBuf>,
     /// Real-time options.
     pub realtime: realtime::RealtimeOptions,
 }
@@ -70,6 +72,7 @@ impl ServeOptions {
             command_timeout: Duration::from_millis(100),
             trace: None,
             trace_every: 20,
+            record: None,
             realtime: realtime::RealtimeOptions::default(),
         }
     }
@@ -87,6 +90,9 @@ pub enum ServeError {
     /// The trace could not be written.
     #[error(transparent)]
     Trace(#[from] TraceError),
+    /// The command record could not be written.
+    #[error(transparent)]
+    Record(#[from] crate::record::RecordError),
     /// Options out of range.
     #[error("{0}")]
     Options(String),
@@ -211,6 +217,9 @@ pub fn serve(
         .map(|p| TraceRecorder::create(p, 1 << 16))
         .transpose()?;
     let mut session = Session::new(plant, ports, opts, clock, trace, stop);
+    if let Some(path) = &opts.record {
+        session.recorder = Some(crate::record::RecordWriter::create(path, params)?);
+    }
     on_ready();
     let start = Instant::now();
     let latency = match opts.clock {
@@ -224,6 +233,7 @@ pub fn serve(
         }
     };
     let wall_s = start.elapsed().as_secs_f64();
+    session.finish_record()?;
     // Tell the controller and observers that the run is over (best effort).
     let _ = session.publish_final();
     let trace_rows = match session.trace.take() {

@@ -3,8 +3,8 @@
 //! the newest valid command (late or missing ones counted), advances one period and sleeps to
 //! the next deadline. No WaitSet intervals or relative sleeps: no drift, no coalescing.
 
-use super::ports::PortsError;
 use super::session::Session;
+use super::ServeError;
 use super::WaitKind;
 use crate::rt::wait_until_ns;
 use hdrhistogram::Histogram;
@@ -43,7 +43,7 @@ pub fn run(
     s: &mut Session,
     wait: WaitKind,
     o: &RealtimeOptions,
-) -> Result<RealtimeStats, PortsError> {
+) -> Result<RealtimeStats, ServeError> {
     let period_ns = (s.plant.params().simulation.control_period_s * 1e9).round() as u64;
     let window_ns = (o.command_window.clamp(0.0, 0.95) * period_ns as f64) as u64;
     let mut stats = RealtimeStats {
@@ -94,7 +94,8 @@ pub fn run(
             }
         }
         let now = s.now();
-        match newest.take() {
+        let applied = newest.take();
+        match applied {
             Some(cmd) if cmd.answers_period == want => {
                 s.counters.commands_on_time += 1;
                 s.apply(&cmd, now);
@@ -110,10 +111,12 @@ pub fn run(
                 }
             }
         }
-        if s.check_timeouts(now) {
+        let trips = s.check_timeouts(now);
+        if trips.contains(&true) {
             // The controller is gone: free its port for a successor (off the normal path).
             s.ports.clean_dead_nodes();
         }
+        s.record(applied.as_ref(), trips)?;
         s.advance_period();
         if k % 50 == 0 {
             s.ports.refresh_connections();

@@ -5,6 +5,7 @@ use super::ports::{PlantPorts, PortsError};
 use super::wire_map::{voltage_command, Sensors};
 use super::ServeOptions;
 use crate::model::{CommandOutcome, DriveId, Fault, Plant};
+use crate::record::{PeriodEntry, RecordError, RecordWriter};
 use crate::report::{sample, CharacteristicsAccumulator};
 use crate::rt::monotonic_ns;
 use crate::trace::{row, TraceRecorder};
@@ -25,6 +26,8 @@ pub struct Session {
     pub table: CharacteristicsAccumulator,
     /// Trace, if recording.
     pub trace: Option<TraceRecorder>,
+    /// Command record for replay, if recording.
+    pub recorder: Option<RecordWriter>,
     /// Lockstep: time from publishing a state to receiving the command answering it [ns].
     pub round_trip_ns: hdrhistogram::Histogram<u64>,
     sensors: Sensors,
@@ -63,6 +66,7 @@ impl Session {
             counters: TimingCounters::default(),
             table: CharacteristicsAccumulator::default(),
             trace,
+            recorder: None,
             round_trip_ns: hdrhistogram::Histogram::new_with_bounds(1, 60_000_000_000, 3)
                 .expect("valid histogram bounds"),
             sensors,
@@ -151,12 +155,12 @@ impl Session {
     }
 
     /// Trip every drive that had no valid command within the timeout (once a controller has
-    /// been seen). Returns true if a drive tripped now.
-    pub fn check_timeouts(&mut self, now_ns: u64) -> bool {
+    /// been seen). Returns which drives tripped now, [slewing, derricking].
+    pub fn check_timeouts(&mut self, now_ns: u64) -> [bool; 2] {
+        let mut tripped = [false; 2];
         if !self.controller_seen {
-            return false;
+            return tripped;
         }
-        let mut tripped = false;
         for d in DriveId::ALL {
             let k = d.index();
             let inv = self.plant.inverter_mut(d);
@@ -165,10 +169,35 @@ impl Session {
             {
                 inv.trip(Fault::CommandTimeout);
                 self.counters.command_timeouts += 1;
-                tripped = true;
+                tripped[k] = true;
             }
         }
         tripped
+    }
+
+    /// Close the current period's input: the command applied (if any) and the trips, for the
+    /// record. Call after `apply`/`check_timeouts` and before `advance_period`.
+    pub fn record(
+        &mut self,
+        command: Option<&ControllerCommand>,
+        trips: [bool; 2],
+    ) -> Result<(), RecordError> {
+        if let Some(r) = self.recorder.as_mut() {
+            r.push(&PeriodEntry {
+                period: self.plant.period_index(),
+                command: command.copied(),
+                trips,
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Flush and close the record, if recording.
+    pub fn finish_record(&mut self) -> Result<(), RecordError> {
+        match self.recorder.take() {
+            Some(r) => r.finish(),
+            None => Ok(()),
+        }
     }
 
     /// Wall time of the oldest valid command of the two drives [ns].
