@@ -52,7 +52,7 @@ pub struct Curve {
     pub source: Source,
     /// Line colour (R, G, B).
     pub rgb: (u8, u8, u8),
-    /// Line width [px].
+    /// Line width [px] (drawn as `width`² one-pixel lines shifted by whole pixels).
     pub width: u32,
 }
 
@@ -402,18 +402,31 @@ fn draw_figure(
             ))
             .map_err(|x| e(&x))?;
     }
+    // Thick lines are drawn as one-pixel polylines shifted by whole pixels: plotters fills a
+    // polygon for a stroke wider than 1 px, whose joins spike out of the plot where a dense
+    // series turns back on itself (or repeats a pixel).
+    let (w_px, h_px) = chart.plotting_area().dim_in_pixel();
+    let (px, py) = (
+        (t1 - t0) / f64::from(w_px.max(1)),
+        (y1 - y0) / f64::from(h_px.max(1)),
+    );
     for (c, points) in &series {
         let color = RGBColor(c.rgb.0, c.rgb.1, c.rgb.2);
-        chart
-            .draw_series(LineSeries::new(
-                points.iter().copied(),
-                color.stroke_width(c.width),
-            ))
-            .map_err(|x| e(&x))?
-            .label(c.label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 26, y)], color.stroke_width(4))
-            });
+        let n = c.width.max(1);
+        for k in 0..n * n {
+            let (dx, dy) = (f64::from(k % n) * px, f64::from(k / n) * py);
+            let drawn = chart
+                .draw_series(LineSeries::new(
+                    points.iter().map(|&(t, y)| (t + dx, y + dy)),
+                    color.stroke_width(1),
+                ))
+                .map_err(|x| e(&x))?;
+            if k == 0 {
+                drawn.label(c.label).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 26, y)], color.stroke_width(4))
+                });
+            }
+        }
     }
     chart
         .configure_series_labels()

@@ -389,3 +389,54 @@ fn replay_of_a_recorded_run_reproduces_it_bit_for_bit() {
     assert_eq!(hil["characteristics"], re["characteristics"]);
     assert_eq!(hil["energy"], re["energy"]);
 }
+
+#[test]
+fn monitor_attaches_and_detaches_without_disturbing_the_plant() {
+    let mut inst = Instance::new("monitor");
+    let (report, sim_report) = (inst.path("hil.json"), inst.path("sim.json"));
+    let sim = Command::new(bin("crane-plant"))
+        .args(["simulate", "--duration", "3"])
+        .arg("--report-json")
+        .arg(&sim_report)
+        .output()
+        .unwrap();
+    assert!(sim.status.success());
+    // The monitor attaches while the run is on and leaves before (or at) its end.
+    let plant = inst.spawn_plant(&[
+        "--duration",
+        "3",
+        "--command-timeout-ms",
+        "5000",
+        "--report-json",
+        report.to_str().unwrap(),
+    ]);
+    let ctrl = inst.spawn_controller("dol-controller", &[]);
+    let mut cmd = Command::new(bin("crane-plant"));
+    cmd.args([
+        "monitor",
+        "--instance",
+        &inst.name.clone(),
+        "--updates",
+        "3",
+        "--interval-ms",
+        "20",
+    ]);
+    let mon = inst.spawn("monitor", cmd);
+    let m = inst.wait(mon, LONG);
+    assert!(m.status.success(), "{}", stderr(&m));
+    let view = stdout(&m);
+    assert!(
+        view.contains("slewing") && view.contains("derricking") && view.contains("commands:"),
+        "{view}"
+    );
+    let c = inst.wait(ctrl, LONG);
+    assert!(c.status.success());
+    let p = inst.wait(plant, LONG);
+    assert!(p.status.success());
+    let (hil, sim) = (json(&report), json(&sim_report));
+    // Undisturbed: every period answered on time, and the trajectory is the offline one.
+    assert_eq!(hil["counters"]["commands_on_time"], 30_000);
+    assert_eq!(hil["counters"]["stale_commands"], 0);
+    assert_eq!(hil["characteristics"], sim["characteristics"]);
+    assert_eq!(hil["energy"], sim["energy"]);
+}

@@ -2,6 +2,7 @@
 
 mod bench;
 mod demo;
+mod monitor;
 mod motor_fit;
 mod params;
 mod plot;
@@ -24,6 +25,8 @@ pub struct Cli {
 enum Command {
     /// Plant and vf-controller as two processes: the paper's manoeuvre with V/f soft starts.
     Demo(demo::Args),
+    /// Live terminal view of a running plant (read-only observer).
+    Monitor(monitor::Args),
     /// Re-run a recorded server run (`serve --record`) without its controller.
     Replay(replay::Args),
     /// Run the paper's scenario offline (both motors direct-on-line from rest).
@@ -54,5 +57,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Replay(a) => replay::run(a),
+        Command::Monitor(a) => monitor::run(a),
     }
 }

@@ -59,7 +59,24 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         trace: trace_path.clone(),
         trace_every,
     };
-    let result = simulate(&params, &opts, |_| {})?;
+    let result = {
+        let bar = progress_bar(opts.duration_s);
+        let start = std::time::Instant::now();
+        let r = simulate(&params, &opts, |f| {
+            if let Some(b) = &bar {
+                let sim = f * opts.duration_s;
+                b.set_position((f * 1000.0) as u64);
+                b.set_message(format!(
+                    "{sim:.2} s simulated, {:.0}x real time",
+                    sim / start.elapsed().as_secs_f64().max(1e-9)
+                ));
+            }
+        });
+        if let Some(b) = bar {
+            b.finish_and_clear();
+        }
+        r?
+    };
     let r = &result.report;
     println!(
         "simulated {:.3} s in {} steps of {:.1} µs: wall {:.3} s ({:.1}x real time, {:.0} ns/step)",
@@ -88,4 +105,19 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         super::plot::plot(p, dir)?;
     }
     Ok(())
+}
+
+/// A progress bar on a terminal (stderr), none otherwise (pipes, CI logs stay quiet).
+fn progress_bar(duration_s: f64) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() || !(duration_s > 0.0) {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(1000);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}% {msg} ETA {eta}")
+    {
+        bar.set_style(style);
+    }
+    Some(bar)
 }
