@@ -173,6 +173,9 @@ pub fn run_on<C: Controller>(
             s.last_state = Some(state);
             return Ok(s);
         }
+        if state.plant_flags & crate::wire::plant_to_controller::plant_flags::PAUSED != 0 {
+            continue; // paused: nothing to answer until the plant resumes
+        }
         if let Some(prev) = &s.last_state {
             s.missed_periods += state.period_index.saturating_sub(prev.period_index + 1);
         }

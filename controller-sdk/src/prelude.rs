@@ -6,4 +6,5 @@ pub use crate::control::ramp::Ramp;
 pub use crate::control::transforms::{clarke, inverse_park, park};
 pub use crate::controller::{run, Controller, DriveCommands, RunOptions, RunSummary, StopReason};
 pub use crate::error::{ConnectError, ReceiveError, RunError, SendError};
+pub use crate::fault_injection::{ControlError, PlantControl};
 pub use crate::wire::{ControllerCommand, DriveCommand, DriveState, PlantInfo, PlantState};

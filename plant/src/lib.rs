@@ -4,6 +4,7 @@
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod control;
 pub mod model;
 pub mod offline;
 pub mod plot;

@@ -55,7 +55,7 @@ pub enum SimulateError {
     #[error(transparent)]
     Params(#[from] crate::model::ParamError),
     /// The duration is not a positive finite number.
-    #[error("duration = {0} s is invalid: expected a finite number > 0")]
+    #[error("duration = {0} s is invalid: expected a finite number of at least one plant step")]
     Duration(f64),
     /// Writing the trace failed.
     #[error(transparent)]
@@ -90,6 +90,9 @@ pub fn simulate(
     let mut plant = Plant::new(params)?;
     let source = GridSource::new(&params.grid);
     let steps = steps_for(opts.duration_s, plant.dt());
+    if steps == 0 {
+        return Err(SimulateError::Duration(opts.duration_s));
+    }
     let mut trace = opts
         .trace
         .as_deref()
@@ -176,7 +179,21 @@ pub fn replay(
     }
     let mut table = CharacteristicsAccumulator::default();
     let start = Instant::now();
-    for (index, e) in rec.entries.iter().enumerate() {
+    for (index, entry) in rec.entries.iter().enumerate() {
+        let e = match entry {
+            crate::record::Entry::Control { period, request } => {
+                if *period != plant.period_index() {
+                    return Err(ReplayError::OutOfOrder {
+                        index,
+                        found: *period,
+                        expected: plant.period_index(),
+                    });
+                }
+                crate::control::apply_to_plant(&mut plant, request);
+                continue;
+            }
+            crate::record::Entry::Period(e) => e,
+        };
         if e.period != plant.period_index() {
             return Err(ReplayError::OutOfOrder {
                 index,

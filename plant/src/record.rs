@@ -5,12 +5,17 @@
 //!
 //! File format (little-endian): `b"CRANEREC"`, u32 format version, u32 protocol version, u64
 //! length + UTF-8 TOML of the parameters, then one 80-byte entry per control period:
-//! u64 period, u32 kind (0 no command, 1 command), u32 trips (bit 0 slewing, bit 1
-//! derricking), then the `ControllerCommand` (u64 answers_period, u64 send stamp, and per drive
-//! f64 u_alpha, f64 u_beta, u32 flags, u32 reserved).
+//! u64 period, u32 kind (0 no command, 1 command, 2 control request), u32 trips (bit 0
+//! slewing, bit 1 derricking), then 64 bytes: for kinds 0 and 1 the `ControllerCommand` (u64
+//! answers_period, u64 send stamp, and per drive f64 u_alpha, f64 u_beta, u32 flags, u32
+//! reserved); for kind 2 the `ControlRequest` (u32 kind, u32 drive, f64 at, f64 value1..3)
+//! applied at the start of that period, before its command. A period's control entries come
+//! before its command entry.
 
 use crate::model::params::PlantParams;
-use crane_controller_sdk::wire::{ControllerCommand, DriveCommand, PROTOCOL_VERSION};
+use crane_controller_sdk::wire::{
+    ControlRequest, ControllerCommand, DriveCommand, PROTOCOL_VERSION,
+};
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
@@ -19,6 +24,20 @@ const MAGIC: &[u8; 8] = b"CRANEREC";
 const FORMAT_VERSION: u32 = 1;
 /// Bytes per entry.
 pub const ENTRY_BYTES: usize = 80;
+
+/// A record entry: a control request applied at a period's start, or a period's command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Entry {
+    /// A control request (pause, fault injection, ...) applied at the start of `period`.
+    Control {
+        /// Control period index.
+        period: u64,
+        /// The request.
+        request: ControlRequest,
+    },
+    /// What the plant applied in one period.
+    Period(PeriodEntry),
+}
 
 /// What happened in one control period.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -57,6 +76,42 @@ fn drive_bytes(out: &mut Vec<u8>, d: &DriveCommand) {
     out.extend_from_slice(&d.u_beta_v.to_le_bytes());
     out.extend_from_slice(&d.flags.to_le_bytes());
     out.extend_from_slice(&d._reserved.to_le_bytes());
+}
+
+/// Encode a control entry.
+pub fn encode_control(period: u64, r: &ControlRequest) -> [u8; ENTRY_BYTES] {
+    let mut out = [0u8; ENTRY_BYTES];
+    out[0..8].copy_from_slice(&period.to_le_bytes());
+    out[8..12].copy_from_slice(&2u32.to_le_bytes());
+    out[16..20].copy_from_slice(&r.kind.to_le_bytes());
+    out[20..24].copy_from_slice(&r.drive.to_le_bytes());
+    for (k, v) in [r.at_sim_time_s, r.value1, r.value2, r.value3]
+        .iter()
+        .enumerate()
+    {
+        out[24 + 8 * k..32 + 8 * k].copy_from_slice(&v.to_le_bytes());
+    }
+    out
+}
+
+/// Decode any entry.
+pub fn decode_entry(b: &[u8; ENTRY_BYTES]) -> Entry {
+    if u32_at(b, 8) == 2 {
+        let f = |o: usize| f64::from_bits(u64_at(b, o));
+        Entry::Control {
+            period: u64_at(b, 0),
+            request: ControlRequest {
+                kind: u32_at(b, 16),
+                drive: u32_at(b, 20),
+                at_sim_time_s: f(24),
+                value1: f(32),
+                value2: f(40),
+                value3: f(48),
+            },
+        }
+    } else {
+        Entry::Period(decode(b))
+    }
 }
 
 /// Encode one entry.
@@ -135,6 +190,16 @@ impl RecordWriter {
         })
     }
 
+    /// Append a control request applied at the start of `period`.
+    pub fn push_control(&mut self, period: u64, r: &ControlRequest) -> Result<(), RecordError> {
+        self.out
+            .write_all(&encode_control(period, r))
+            .map_err(|source| RecordError::Io {
+                path: self.path.clone(),
+                source,
+            })
+    }
+
     /// Append one period.
     pub fn push(&mut self, e: &PeriodEntry) -> Result<(), RecordError> {
         self.out
@@ -159,8 +224,8 @@ impl RecordWriter {
 pub struct Recording {
     /// The parameters of the recorded run.
     pub params: PlantParams,
-    /// One entry per control period, in order.
-    pub entries: Vec<PeriodEntry>,
+    /// The entries in order: per period its control requests, then its command.
+    pub entries: Vec<Entry>,
 }
 
 /// Read a whole record file.
@@ -208,7 +273,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
     }
     let entries = rest
         .chunks_exact(ENTRY_BYTES)
-        .map(|c| decode(c.try_into().expect("chunk of ENTRY_BYTES")))
+        .map(|c| decode_entry(c.try_into().expect("chunk of ENTRY_BYTES")))
         .collect();
     Ok(Recording { params, entries })
 }

@@ -188,7 +188,7 @@ fn nan_and_oversized_commands_are_counted_and_never_reach_the_model() {
     let plant = inst.spawn_plant(&["--duration", "0.2"]);
     let conn = inst.connect(Role::Controller, LONG);
     let limit = conn.info().slewing.voltage_limit_v;
-    let mut last = None;
+    let last;
     let mut sent = 0u64;
     loop {
         let st = match conn.receive(Duration::from_secs(10)) {

@@ -2,10 +2,12 @@
 //! protocol version and how an instance name maps to an isolated iceoryx2 configuration.
 //! `docs/protocol.md` documents the same contract byte by byte for other languages.
 
+pub mod control;
 pub mod controller_to_plant;
 pub mod plant_info;
 pub mod plant_to_controller;
 
+pub use control::{ControlRequest, ControlResponse};
 pub use controller_to_plant::{ControllerCommand, DriveCommand};
 pub use plant_info::{CraneInfo, DriveInfo, PlantInfo};
 pub use plant_to_controller::{CraneState, DriveState, PlantState, TimingCounters};
@@ -42,6 +44,9 @@ pub mod service_name {
     pub const COMMAND: &str = "crane/command";
     /// Plant → anyone: [`super::PlantInfo`], published once with history 1.
     pub const INFO: &str = "crane/info";
+    /// Anyone → plant: [`super::ControlRequest`] / [`super::ControlResponse`]
+    /// (request-response): pause, resume, reset, fault injection.
+    pub const CONTROL: &str = "crane/control";
 }
 
 /// Quality of service of the services (the plant creates them with these values; openers ask
@@ -63,6 +68,8 @@ pub mod qos {
     pub const COMMAND_BUFFER: usize = 8;
     /// Info: any number of readers up to this.
     pub const INFO_MAX_SUBSCRIBERS: usize = 16;
+    /// Control: clients (test scripts, the CLI) at once.
+    pub const CONTROL_MAX_CLIENTS: usize = 8;
     /// Event services: notifiers per event.
     pub const EVENT_MAX_NOTIFIERS: usize = 4;
     /// Event services: listeners per event.

@@ -71,8 +71,8 @@ pub struct DriveState {
     pub fault: u32,
     /// What was done with the last command, see [`command_flags`].
     pub command_flags: u32,
-    /// Always 0.
-    pub _reserved: u32,
+    /// Faults injected through the control service, see [`crate::wire::control::injected`].
+    pub injected_faults: u32,
     // --- simulation truth ---
     /// Rotor flux linkage α (referred to the stator) [Wb].
     pub rotor_flux_alpha_wb: f64,
@@ -183,8 +183,8 @@ pub struct PlantState {
     pub publish_monotonic_ns: u64,
     /// See [`plant_flags`].
     pub plant_flags: u32,
-    /// Always 0.
-    pub _reserved: u32,
+    /// Crane-wide injected faults, see [`crate::wire::control::crane_injected`].
+    pub crane_faults: u32,
     /// Slewing drive.
     pub slewing: DriveState,
     /// Derricking (trolley) drive.

@@ -2,6 +2,7 @@
 
 mod bench;
 mod demo;
+mod fault;
 mod monitor;
 mod motor_fit;
 mod params;
@@ -25,6 +26,8 @@ pub struct Cli {
 enum Command {
     /// Plant and vf-controller as two processes: the paper's manoeuvre with V/f soft starts.
     Demo(demo::Args),
+    /// Pause, resume, reset or inject a fault into a running plant (control service).
+    Fault(fault::Args),
     /// Live terminal view of a running plant (read-only observer).
     Monitor(monitor::Args),
     /// Re-run a recorded server run (`serve --record`) without its controller.
@@ -58,5 +61,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Demo(a) => demo::run(a),
         Command::Replay(a) => replay::run(a),
         Command::Monitor(a) => monitor::run(a),
+        Command::Fault(a) => fault::run(a),
     }
 }

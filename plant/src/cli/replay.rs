@@ -30,12 +30,24 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let every = ((1.0 / a.trace_rate) / rec.params.simulation.dt_s)
         .round()
         .max(1.0) as u64;
-    let commands = rec.entries.iter().filter(|e| e.command.is_some()).count();
+    use crane_plant::record::Entry;
+    let commands = rec
+        .entries
+        .iter()
+        .filter(|e| matches!(e, Entry::Period(p) if p.command.is_some()))
+        .count();
+    let controls = rec
+        .entries
+        .iter()
+        .filter(|e| matches!(e, Entry::Control { .. }))
+        .count();
+    let periods = rec.entries.len() - controls;
     let r = replay(&rec, a.trace.as_deref(), every)?;
     println!(
-        "replayed {} periods ({} with a command) = {:.3} s simulated in {:.3} s wall",
-        rec.entries.len(),
+        "replayed {} periods ({} with a command, {} control requests) = {:.3} s simulated in {:.3} s wall",
+        periods,
         commands,
+        controls,
         r.report.duration_s,
         r.report.wall_s
     );

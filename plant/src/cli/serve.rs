@@ -50,8 +50,8 @@ pub struct Args {
 pub fn run(a: Args) -> anyhow::Result<()> {
     let params = crane_plant::config::load(a.config.as_deref())?;
     anyhow::ensure!(
-        a.command_timeout_ms.is_finite() && a.command_timeout_ms > 0.0,
-        "--command-timeout-ms {} is invalid: expected a time in ms > 0",
+        a.command_timeout_ms.is_finite() && (1.0..=1e9).contains(&a.command_timeout_ms),
+        "--command-timeout-ms {} is invalid: expected a time from 1 ms to 1e9 ms",
         a.command_timeout_ms
     );
     anyhow::ensure!(

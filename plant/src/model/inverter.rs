@@ -62,6 +62,8 @@ pub struct InverterStage {
     delayed: (VoltageCommand, bool),
     fault: Fault,
     clamped: bool,
+    dc_link: f64,
+    phase_a_open: bool,
 }
 
 impl InverterStage {
@@ -76,12 +78,42 @@ impl InverterStage {
             delayed: (VoltageCommand::default(), false),
             fault: Fault::None,
             clamped: false,
+            dc_link: p.dc_link_voltage_v,
+            phase_a_open: false,
         }
     }
 
     /// Largest voltage magnitude it applies [V].
     pub fn voltage_limit(&self) -> f64 {
         self.limit
+    }
+
+    /// DC-link voltage [V].
+    pub fn dc_link_voltage(&self) -> f64 {
+        self.dc_link
+    }
+
+    /// Change the DC-link voltage (a sag, or its recovery): the voltage limit follows from the
+    /// next command on, and the held voltage is limited at once.
+    pub fn set_dc_link_voltage(&mut self, v: f64) {
+        self.dc_link = v;
+        self.limit = v / 3f64.sqrt();
+        let [ua, ub] = self.held.voltage;
+        let mag = ua.hypot(ub);
+        if mag > self.limit {
+            let k = self.limit / mag;
+            self.held.voltage = [ua * k, ub * k];
+        }
+    }
+
+    /// Whether inverter phase a is open (a lost phase).
+    pub fn phase_a_open(&self) -> bool {
+        self.phase_a_open
+    }
+
+    /// Open or restore inverter phase a.
+    pub fn set_phase_a_open(&mut self, open: bool) {
+        self.phase_a_open = open;
     }
 
     /// Take the command of a new control period. A disabling command is always taken (its

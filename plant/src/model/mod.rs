@@ -2,6 +2,7 @@
 //! fixed-step `step()` that never allocates.
 
 pub mod drive;
+pub mod faults;
 pub mod identification;
 pub mod integrator;
 pub mod inverter;

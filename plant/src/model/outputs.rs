@@ -114,9 +114,12 @@ impl Plant {
         let (y, y0) = (self.state(), self.initial_state());
         let acc = |i: usize| y[i] - y0[i];
         let input_j = acc(idx::E_IN_SLEW) + acc(idx::E_IN_DERRICK);
-        let external_j = acc(idx::E_EXTERNAL);
-        let dissipated_j =
-            acc(idx::E_COPPER) + acc(idx::E_DAMPING) + acc(idx::E_FRICTION) + acc(idx::E_DRIVE);
+        let external_j = acc(idx::E_EXTERNAL) + self.jump_external_j;
+        let dissipated_j = acc(idx::E_COPPER)
+            + acc(idx::E_DAMPING)
+            + acc(idx::E_FRICTION)
+            + acc(idx::E_DRIVE)
+            + self.jump_dissipated_j;
         let model = self.model();
         let stored_change_j = model.stored_energy(y) - model.stored_energy(y0);
         EnergyBalance {

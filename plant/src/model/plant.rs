@@ -35,6 +35,9 @@ pub struct DriveInput {
     pub stage: StageOutput,
     /// Holding brake engaged.
     pub brake: bool,
+    /// Inverter phase a open: the α current is held at zero and the α terminal voltage is
+    /// whatever the machine induces.
+    pub phase_a_open: bool,
 }
 
 /// Inputs held over one step.
@@ -87,8 +90,13 @@ impl Model {
             let (drive, input) = (&self.drives[k], &inp.drives[k]);
             let (i1, psi2) = (stator_current(y, d), rotor_flux(y, d));
             let omega_m = drive.train.motor_speed(v[d.coordinate()]);
-            let u = input.stage.voltage(i1);
-            let rates = drive.machine.rates(i1, psi2, u, omega_m);
+            let mut u = input.stage.voltage(i1);
+            let mut rates = drive.machine.rates(i1, psi2, u, omega_m);
+            if input.phase_a_open {
+                // i_a = 0 ⇔ i_α = 0: the α terminal voltage is the induced one, no current.
+                u[0] = drive.machine.r1 * i1[0] + drive.machine.kr * rates.dpsi2[0];
+                rates.di1[0] = 0.0;
+            }
             let o = d.motor_offset();
             dy[o] = rates.di1[0];
             dy[o + 1] = rates.di1[1];
@@ -149,15 +157,19 @@ fn flush_tiny(y: &mut StateVector) {
 /// The running plant: model, state, inverter stages and the step counter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plant {
-    params: PlantParams,
-    model: Model,
-    y: StateVector,
-    initial: StateVector,
-    inverters: [InverterStage; 2],
-    disturbance: Disturbance,
+    pub(super) params: PlantParams,
+    pub(super) model: Model,
+    pub(super) y: StateVector,
+    pub(super) initial: StateVector,
+    pub(super) inverters: [InverterStage; 2],
+    pub(super) disturbance: Disturbance,
     step_index: u64,
     dt: f64,
     steps_per_period: u64,
+    /// Energy put in by discontinuous changes (a load picked up) [J].
+    pub(super) jump_external_j: f64,
+    /// Energy lost in discontinuous changes (a phase opened under current) [J].
+    pub(super) jump_dissipated_j: f64,
 }
 
 impl Plant {
@@ -182,6 +194,8 @@ impl Plant {
             step_index: 0,
             dt: params.simulation.dt_s,
             steps_per_period: u64::from(params.simulation.steps_per_period()),
+            jump_external_j: 0.0,
+            jump_dissipated_j: 0.0,
         })
     }
 
@@ -211,15 +225,19 @@ impl Plant {
         self.initial = y;
     }
 
-    /// Back to the initial state, step 0, inverters off and fault-free.
+    /// Back to the initial state, step 0, inverters off and fault-free, parameters (load mass)
+    /// as built.
     pub fn reset(&mut self) {
         self.y = self.initial;
         self.step_index = 0;
         self.disturbance = Disturbance::default();
+        self.model = Model::new(&self.params);
         self.inverters = [
             InverterStage::new(&self.params.slewing_drive.inverter),
             InverterStage::new(&self.params.derricking_drive.inverter),
         ];
+        self.jump_external_j = 0.0;
+        self.jump_dissipated_j = 0.0;
     }
 
     /// Steps taken.
@@ -285,6 +303,7 @@ impl Plant {
         let input = |s: &InverterStage| DriveInput {
             stage: s.output(),
             brake: s.brake_engaged(),
+            phase_a_open: s.phase_a_open(),
         };
         StepInputs {
             drives: [input(&self.inverters[0]), input(&self.inverters[1])],

@@ -22,6 +22,26 @@ pub fn run(s: &mut Session, wait: WaitKind) -> Result<(), ServeError> {
     let mut orphan_deadline: Option<u64> = None;
     let mut housekeeping_at = s.now();
     while !s.should_stop() {
+        s.poll_control()?;
+        s.apply_due_controls(s.now())?;
+        if s.paused() {
+            // Hold the period; tell observers every 10 ms; answer control requests.
+            s.publish_paused()?;
+            let until = s.now() + 10_000_000;
+            while s.now() < until && !s.interrupted() {
+                s.poll_control()?;
+                s.apply_due_controls(s.now())?;
+                if !s.paused() {
+                    break;
+                }
+                std::thread::sleep(Duration::from_micros(200));
+            }
+            while s.ports.next_command()?.is_some() {
+                s.counters.commands_received += 1;
+                s.counters.stale_commands += 1; // answers to paused states
+            }
+            continue;
+        }
         let state = s.publish_state()?;
         let k = state.period_index;
         let published_at = state.publish_monotonic_ns;
@@ -47,6 +67,7 @@ pub fn run(s: &mut Session, wait: WaitKind) -> Result<(), ServeError> {
                 }
                 if now >= housekeeping_at {
                     s.ports.refresh_connections();
+                    s.poll_control()?;
                     // Listing nodes costs tens of µs: only while no controller answers.
                     if orphan_deadline.is_some() || now - published_at > HOUSEKEEPING_NS {
                         s.ports.clean_dead_nodes();

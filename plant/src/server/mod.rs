@@ -4,6 +4,7 @@
 pub mod lockstep;
 pub mod ports;
 pub mod realtime;
+pub mod sensors;
 pub mod session;
 pub mod wire_map;
 
@@ -201,6 +202,14 @@ pub fn serve(
         }
     }
     let plant = Plant::new(params)?;
+    if let Some(d) = opts.duration_s {
+        if crate::offline::steps_for(d, plant.dt()) < plant.steps_per_period() {
+            return Err(ServeError::Options(format!(
+                "duration = {d} s is shorter than one control period ({} s)",
+                params.simulation.control_period_s
+            )));
+        }
+    }
     let clock = match opts.clock {
         ClockKind::Lockstep => clock_mode::LOCKSTEP,
         ClockKind::Realtime => clock_mode::REALTIME,

@@ -2,11 +2,13 @@
 //! earlier run removed first), released on drop.
 
 use crane_controller_sdk::wire::{
-    self, qos, service_name, ControllerCommand, PlantInfo, PlantState,
+    self, qos, service_name, ControlRequest, ControlResponse, ControllerCommand, PlantInfo,
+    PlantState,
 };
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
@@ -62,6 +64,7 @@ pub struct PlantPorts {
     command: Subscriber<Ipc, ControllerCommand, ()>,
     command_event: Listener<Ipc>,
     info: Publisher<Ipc, PlantInfo, ()>,
+    control: Server<Ipc, ControlRequest, (), ControlResponse, ()>,
     // Last: ports drop before the node.
     node: Node<Ipc>,
 }
@@ -174,6 +177,16 @@ impl PlantPorts {
             .publisher_builder()
             .create()
             .map_err(|e| transport("creating the info publisher", &e))?;
+        let control = node
+            .service_builder(&name(service_name::CONTROL))
+            .request_response::<ControlRequest, ControlResponse>()
+            .max_servers(1)
+            .max_clients(qos::CONTROL_MAX_CLIENTS)
+            .open_or_create()
+            .map_err(|e| incompatible(&e))?
+            .server_builder()
+            .create()
+            .map_err(|e| transport("creating the control server", &e))?;
         let ports = Self {
             instance: inst,
             notify,
@@ -182,6 +195,7 @@ impl PlantPorts {
             command,
             command_event,
             info: info_pub,
+            control,
             node,
         };
         ports.publish_info(info)?;
@@ -237,6 +251,26 @@ impl PlantPorts {
             Ok(None) => Ok(None),
             Err(e) => Err(self.transport("receiving a command", &e)),
         }
+    }
+
+    /// Answer every pending control request with `handle` (called with the request, returns the
+    /// response). Returns how many were answered.
+    pub fn serve_control(
+        &self,
+        mut handle: impl FnMut(&ControlRequest) -> ControlResponse,
+    ) -> Result<usize, PortsError> {
+        let mut n = 0;
+        while let Some(active) = self
+            .control
+            .receive()
+            .map_err(|e| self.transport("receiving a control request", &e))?
+        {
+            let response = handle(active.payload());
+            // A client that gave up meanwhile is not an error of the plant.
+            let _ = active.send_copy(response);
+            n += 1;
+        }
+        Ok(n)
     }
 
     /// Sleep on the command event for at most `timeout`.

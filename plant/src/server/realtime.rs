@@ -61,6 +61,18 @@ pub fn run(
         let _ = stats.wakeup_latency_ns.record(latency.max(1));
         s.counters.last_wakeup_latency_ns = latency;
         s.counters.max_wakeup_latency_ns = s.counters.max_wakeup_latency_ns.max(latency);
+        s.poll_control()?;
+        s.apply_due_controls(s.now())?;
+        if s.paused() {
+            // Keep the pace, hold the simulation: the deadlines go on, the plant does not.
+            s.publish_paused()?;
+            while s.ports.next_command()?.is_some() {
+                s.counters.commands_received += 1;
+                s.counters.stale_commands += 1;
+            }
+            k += 1;
+            continue;
+        }
         let state = s.publish_state()?;
         let want = state.period_index;
         let close = deadline + window_ns;

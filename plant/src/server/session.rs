@@ -2,15 +2,19 @@
 //! rules, counters, trace and report.
 
 use super::ports::{PlantPorts, PortsError};
-use super::wire_map::{voltage_command, Sensors};
+use super::sensors::Sensors;
+use super::wire_map::voltage_command;
 use super::ServeOptions;
 use crate::model::{CommandOutcome, DriveId, Fault, Plant};
 use crate::record::{PeriodEntry, RecordError, RecordWriter};
 use crate::report::{sample, CharacteristicsAccumulator};
 use crate::rt::monotonic_ns;
 use crate::trace::{row, TraceRecorder};
+use crane_controller_sdk::wire::control::{control_kind, control_status};
 use crane_controller_sdk::wire::plant_to_controller::{command_flags, plant_flags};
-use crane_controller_sdk::wire::{ControllerCommand, PlantState, TimingCounters};
+use crane_controller_sdk::wire::{
+    ControlRequest, ControlResponse, ControllerCommand, PlantState, TimingCounters,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -30,7 +34,8 @@ pub struct Session {
     pub recorder: Option<RecordWriter>,
     /// Lockstep: time from publishing a state to receiving the command answering it [ns].
     pub round_trip_ns: hdrhistogram::Histogram<u64>,
-    sensors: Sensors,
+    /// The drives' sensors, with their injected faults.
+    pub sensors: Sensors,
     clock_mode: u32,
     flags: [u32; 2],
     last_valid_ns: [u64; 2],
@@ -40,7 +45,12 @@ pub struct Session {
     trace_blocking: bool,
     stop: Arc<AtomicBool>,
     end_step: Option<u64>,
+    schedule: Vec<ControlRequest>,
+    paused: bool,
 }
+
+/// Most control requests waiting for their time at once.
+pub const SCHEDULE_CAPACITY: usize = 64;
 
 impl Session {
     /// A session around a fresh plant.
@@ -80,6 +90,8 @@ impl Session {
             trace_blocking: clock_mode == crane_controller_sdk::wire::clock_mode::LOCKSTEP,
             stop,
             end_step,
+            schedule: Vec::with_capacity(SCHEDULE_CAPACITY),
+            paused: false,
         }
     }
 
@@ -173,6 +185,92 @@ impl Session {
             }
         }
         tripped
+    }
+
+    /// Whether the simulation is paused.
+    pub fn paused(&self) -> bool {
+        self.paused
+    }
+
+    /// Answer pending control requests: validated ones are queued (applied at the next
+    /// control-period boundary at or after their time), the others refused with a status.
+    pub fn poll_control(&mut self) -> Result<(), PortsError> {
+        let (t, k) = (self.plant.time(), self.plant.period_index());
+        let schedule = &mut self.schedule;
+        self.ports.serve_control(|r| {
+            let status = match crate::control::validate(r) {
+                Err(code) => code,
+                Ok(()) if schedule.len() >= SCHEDULE_CAPACITY => control_status::SCHEDULE_FULL,
+                Ok(()) => {
+                    schedule.push(*r);
+                    control_status::ACCEPTED
+                }
+            };
+            ControlResponse {
+                status,
+                _reserved: 0,
+                sim_time_s: t,
+                period_index: k,
+            }
+        })?;
+        Ok(())
+    }
+
+    /// Apply the queued control requests that are due, in the order they came, and record
+    /// them. Call at a control-period boundary, before the period's command.
+    pub fn apply_due_controls(&mut self, now_ns: u64) -> Result<(), RecordError> {
+        let t = self.plant.time();
+        let mut k = 0;
+        while k < self.schedule.len() {
+            if !crate::control::is_due(&self.schedule[k], t) {
+                k += 1;
+                continue;
+            }
+            let r = self.schedule.remove(k);
+            if let Some(rec) = self.recorder.as_mut() {
+                rec.push_control(self.plant.period_index(), &r)?;
+            }
+            self.apply_control(&r, now_ns);
+        }
+        Ok(())
+    }
+
+    fn apply_control(&mut self, r: &ControlRequest, now_ns: u64) {
+        use super::sensors::EncoderHealth;
+        let d = crate::control::drive_of(r).index();
+        match r.kind {
+            control_kind::PAUSE => self.paused = true,
+            control_kind::RESUME => {
+                self.paused = false;
+                // The pause does not count against the controller's command timeout.
+                self.last_valid_ns = [now_ns; 2];
+            }
+            control_kind::ENCODER => {
+                self.sensors.faults[d].encoder = match r.value1 as u32 {
+                    1 => EncoderHealth::Frozen,
+                    2 => EncoderHealth::Noisy(r.value2),
+                    _ => EncoderHealth::Ok,
+                }
+            }
+            control_kind::CURRENT_OFFSET => {
+                self.sensors.faults[d].current_offset = [r.value1, r.value2];
+            }
+            control_kind::RESET => {
+                crate::control::apply_to_plant(&mut self.plant, r);
+                self.sensors.reset();
+                self.flags = [0; 2];
+            }
+            control_kind::CLEAR_FAULTS => {
+                crate::control::apply_to_plant(&mut self.plant, r);
+                self.sensors.faults = Default::default();
+            }
+            _ => crate::control::apply_to_plant(&mut self.plant, r),
+        }
+    }
+
+    /// Publish the current state flagged PAUSED (the period does not advance).
+    pub fn publish_paused(&mut self) -> Result<PlantState, PortsError> {
+        self.publish_with_flags(plant_flags::PAUSED)
     }
 
     /// Close the current period's input: the command applied (if any) and the trips, for the

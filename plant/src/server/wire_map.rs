@@ -1,14 +1,10 @@
 //! Conversions between the model and the wire contract: the only place where both meet.
 
 use crate::model::params::{DriveParams, PlantParams};
-use crate::model::sensors::{phase_currents, Encoder};
-use crate::model::{DriveId, Fault, InverterStatus, Plant, VoltageCommand};
+use crate::model::{Fault, InverterStatus, VoltageCommand};
 use crane_controller_sdk::wire::controller_to_plant::drive_flags;
 use crane_controller_sdk::wire::plant_to_controller::{fault, status};
-use crane_controller_sdk::wire::{
-    self, CraneInfo, CraneState, DriveCommand, DriveInfo, DriveState, PlantInfo, PlantState,
-    TimingCounters,
-};
+use crane_controller_sdk::wire::{self, CraneInfo, DriveCommand, DriveInfo, PlantInfo};
 
 /// Wire status code of an inverter status.
 pub fn status_code(s: InverterStatus) -> u32 {
@@ -34,114 +30,6 @@ pub fn voltage_command(c: &DriveCommand) -> VoltageCommand {
         voltage: [c.u_alpha_v, c.u_beta_v],
         enable: c.flags & drive_flags::ENABLE != 0,
         fault_reset: c.flags & drive_flags::FAULT_RESET != 0,
-    }
-}
-
-/// The sensors of both drives (stateful: the encoder's speed window).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sensors {
-    encoders: [Encoder; 2],
-}
-
-impl Sensors {
-    /// Sensors as configured in the drive parameters.
-    pub fn new(p: &PlantParams) -> Self {
-        let enc = |d: &DriveParams| {
-            let window = (d.encoder_speed_window_s / p.simulation.control_period_s).round();
-            Encoder::new(
-                d.encoder_counts_per_rev,
-                window as usize,
-                p.simulation.control_period_s,
-            )
-        };
-        Self {
-            encoders: [enc(&p.slewing_drive), enc(&p.derricking_drive)],
-        }
-    }
-
-    /// Forget the encoders' history.
-    pub fn reset(&mut self) {
-        for e in &mut self.encoders {
-            e.reset();
-        }
-    }
-
-    /// Sample both drives once per control period and build the published state.
-    pub fn state(
-        &mut self,
-        plant: &Plant,
-        clock_mode: u32,
-        command_flags: [u32; 2],
-        timing: &TimingCounters,
-    ) -> PlantState {
-        let mut drive = |d: DriveId| {
-            let o = plant.drive_outputs(d);
-            let inv = plant.inverter(d);
-            let (angle, speed) = self.encoders[d.index()].sample(o.rotor_angle_rad);
-            let [ia, ib, ic] = phase_currents(o.stator_current);
-            let p = match d {
-                DriveId::Slewing => &plant.params().slewing_drive,
-                DriveId::Derricking => &plant.params().derricking_drive,
-            };
-            DriveState {
-                i_a_a: ia,
-                i_b_a: ib,
-                i_c_a: ic,
-                i_alpha_a: o.stator_current[0],
-                i_beta_a: o.stator_current[1],
-                encoder_angle_rad: angle,
-                encoder_speed_rad_s: speed,
-                dc_link_voltage_v: p.inverter.dc_link_voltage_v,
-                status: status_code(inv.status()),
-                fault: fault_code(inv.fault()),
-                command_flags: command_flags[d.index()],
-                _reserved: 0,
-                rotor_flux_alpha_wb: o.rotor_flux[0],
-                rotor_flux_beta_wb: o.rotor_flux[1],
-                torque_nm: o.torque_nm,
-                u_alpha_v: o.voltage[0],
-                u_beta_v: o.voltage[1],
-                power_w: o.power_w,
-                rotor_speed_rad_s: o.rotor_speed_rad_s,
-                rotor_angle_rad: o.rotor_angle_rad,
-            }
-        };
-        let slewing = drive(DriveId::Slewing);
-        let derricking = drive(DriveId::Derricking);
-        let c = plant.crane_outputs();
-        let crane = CraneState {
-            alpha_rad: c.q[0],
-            phi_rad: c.q[1],
-            psi_rad: c.q[2],
-            x_m: c.q[3],
-            z_m: c.q[4],
-            beta_rad: c.q[5],
-            alpha_rate_rad_s: c.v[0],
-            phi_rate_rad_s: c.v[1],
-            psi_rate_rad_s: c.v[2],
-            x_rate_m_s: c.v[3],
-            z_rate_m_s: c.v[4],
-            beta_rate_rad_s: c.v[5],
-            sway_along_rad: c.sway_along_rad,
-            sway_perpendicular_rad: c.sway_perpendicular_rad,
-            sway_total_rad: c.sway_total_rad,
-            rope_force_n: c.rope_force_n,
-            tower_torque_nm: c.tower_torque_nm,
-        };
-        PlantState {
-            protocol_version: wire::PROTOCOL_VERSION,
-            clock_mode,
-            period_index: plant.period_index(),
-            step_index: plant.step_index(),
-            sim_time_s: plant.time(),
-            publish_monotonic_ns: 0,
-            plant_flags: 0,
-            _reserved: 0,
-            slewing,
-            derricking,
-            crane,
-            timing: *timing,
-        }
     }
 }
 

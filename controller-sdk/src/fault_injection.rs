@@ -1,0 +1,241 @@
+//! The plant's control service from a test script or tool: pause, resume, reset, and fault
+//! injection now or at a simulated time.
+
+use crate::connection::service_name_of;
+use crate::wire::control::{control_kind as kind, control_status};
+use crate::wire::{self, service_name, ControlRequest, ControlResponse};
+use iceoryx2::port::client::Client;
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::request_response::RequestResponseOpenError;
+use std::time::{Duration, Instant};
+
+type Ipc = ipc::Service;
+
+/// Why a control request failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ControlError {
+    /// The instance name is invalid.
+    #[error(transparent)]
+    InvalidInstance(#[from] wire::InvalidInstanceName),
+    /// No plant serves this instance.
+    #[error("no plant is running on instance {instance:?}")]
+    PlantNotRunning {
+        /// Instance name.
+        instance: String,
+    },
+    /// The plant refused the request.
+    #[error("plant on instance {instance:?} refused the request (status {status}: {reason})")]
+    Refused {
+        /// Instance name.
+        instance: String,
+        /// `control_status` code.
+        status: u32,
+        /// What it means.
+        reason: &'static str,
+    },
+    /// No answer within the timeout.
+    #[error("plant on instance {instance:?} did not answer within {waited:?}")]
+    NoAnswer {
+        /// Instance name.
+        instance: String,
+        /// How long we waited.
+        waited: Duration,
+    },
+    /// Any other iceoryx2 failure.
+    #[error("iceoryx2 failure on instance {instance:?}: {detail}")]
+    Transport {
+        /// Instance name.
+        instance: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+}
+
+fn reason(status: u32) -> &'static str {
+    match status {
+        control_status::UNKNOWN_KIND => "unknown request kind",
+        control_status::BAD_DRIVE => "drive must be 0 (slewing) or 1 (derricking)",
+        control_status::BAD_VALUE => "a value is not finite or out of range",
+        control_status::SCHEDULE_FULL => "too many requests scheduled",
+        _ => "unknown status",
+    }
+}
+
+/// A client of one plant's control service.
+pub struct PlantControl {
+    instance: String,
+    client: Client<Ipc, ControlRequest, (), ControlResponse, ()>,
+    _node: Node<Ipc>,
+}
+
+impl PlantControl {
+    /// Connect to the control service of `instance`.
+    pub fn connect(instance: &str) -> Result<Self, ControlError> {
+        let config = wire::instance_config(instance)?;
+        let inst = instance.to_string();
+        let transport = |e: &dyn std::fmt::Debug| ControlError::Transport {
+            instance: inst.clone(),
+            detail: format!("{e:?}"),
+        };
+        let node = NodeBuilder::new()
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>()
+            .map_err(|e| transport(&e))?;
+        let service = node
+            .service_builder(&service_name_of(service_name::CONTROL))
+            .request_response::<ControlRequest, ControlResponse>()
+            .open()
+            .map_err(|e| match e {
+                RequestResponseOpenError::DoesNotExist => ControlError::PlantNotRunning {
+                    instance: inst.clone(),
+                },
+                other => transport(&other),
+            })?;
+        let client = service
+            .client_builder()
+            .create()
+            .map_err(|e| transport(&e))?;
+        Ok(Self {
+            instance: inst,
+            client,
+            _node: node,
+        })
+    }
+
+    /// Send a request and wait for the plant's answer (it answers within a control period
+    /// while running, within a few ms while it waits for a controller).
+    pub fn request(
+        &self,
+        r: &ControlRequest,
+        timeout: Duration,
+    ) -> Result<ControlResponse, ControlError> {
+        let transport = |e: &dyn std::fmt::Debug| ControlError::Transport {
+            instance: self.instance.clone(),
+            detail: format!("{e:?}"),
+        };
+        let pending = self.client.send_copy(*r).map_err(|e| transport(&e))?;
+        let start = Instant::now();
+        loop {
+            if let Some(resp) = pending.receive().map_err(|e| transport(&e))? {
+                let resp = *resp;
+                if resp.status != control_status::ACCEPTED {
+                    return Err(ControlError::Refused {
+                        instance: self.instance.clone(),
+                        status: resp.status,
+                        reason: reason(resp.status),
+                    });
+                }
+                return Ok(resp);
+            }
+            if start.elapsed() > timeout {
+                return Err(ControlError::NoAnswer {
+                    instance: self.instance.clone(),
+                    waited: timeout,
+                });
+            }
+            std::thread::sleep(Duration::from_micros(100));
+        }
+    }
+
+    fn send(
+        &self,
+        kind: u32,
+        drive: u32,
+        at: Option<f64>,
+        v: [f64; 3],
+    ) -> Result<ControlResponse, ControlError> {
+        let r = ControlRequest {
+            kind,
+            drive,
+            at_sim_time_s: at.unwrap_or(-1.0),
+            value1: v[0],
+            value2: v[1],
+            value3: v[2],
+        };
+        self.request(&r, Duration::from_secs(2))
+    }
+
+    /// Pause the simulation.
+    pub fn pause(&self) -> Result<ControlResponse, ControlError> {
+        self.send(kind::PAUSE, 0, None, [0.0; 3])
+    }
+
+    /// Resume the simulation.
+    pub fn resume(&self) -> Result<ControlResponse, ControlError> {
+        self.send(kind::RESUME, 0, None, [0.0; 3])
+    }
+
+    /// Reset to the initial state.
+    pub fn reset(&self) -> Result<ControlResponse, ControlError> {
+        self.send(kind::RESET, 0, None, [0.0; 3])
+    }
+
+    /// Change the load mass [kg] now or at simulated time `at` [s].
+    pub fn load_mass(&self, at: Option<f64>, kg: f64) -> Result<ControlResponse, ControlError> {
+        self.send(kind::LOAD_MASS, 0, at, [kg, 0.0, 0.0])
+    }
+
+    /// Wind: torque on the slewing part [N·m], radial and tangential force on the load [N].
+    pub fn wind(
+        &self,
+        at: Option<f64>,
+        torque: f64,
+        radial: f64,
+        tangential: f64,
+    ) -> Result<ControlResponse, ControlError> {
+        self.send(kind::WIND, 0, at, [torque, radial, tangential])
+    }
+
+    /// Open (or restore) inverter phase a of `drive` (0 slewing, 1 derricking).
+    pub fn phase_loss(
+        &self,
+        drive: u32,
+        at: Option<f64>,
+        open: bool,
+    ) -> Result<ControlResponse, ControlError> {
+        self.send(
+            kind::PHASE_LOSS,
+            drive,
+            at,
+            [f64::from(u8::from(open)), 0.0, 0.0],
+        )
+    }
+
+    /// Set the DC-link voltage of `drive` [V].
+    pub fn dc_link(
+        &self,
+        drive: u32,
+        at: Option<f64>,
+        volts: f64,
+    ) -> Result<ControlResponse, ControlError> {
+        self.send(kind::DC_LINK, drive, at, [volts, 0.0, 0.0])
+    }
+
+    /// Encoder of `drive`: mode 0 healthy, 1 frozen, 2 noisy with `sigma_rad`.
+    pub fn encoder(
+        &self,
+        drive: u32,
+        at: Option<f64>,
+        mode: u32,
+        sigma_rad: f64,
+    ) -> Result<ControlResponse, ControlError> {
+        self.send(kind::ENCODER, drive, at, [f64::from(mode), sigma_rad, 0.0])
+    }
+
+    /// Current-sensor offsets of `drive` on phases a and b [A].
+    pub fn current_offset(
+        &self,
+        drive: u32,
+        at: Option<f64>,
+        a: f64,
+        b: f64,
+    ) -> Result<ControlResponse, ControlError> {
+        self.send(kind::CURRENT_OFFSET, drive, at, [a, b, 0.0])
+    }
+
+    /// Clear every injected fault.
+    pub fn clear_faults(&self, at: Option<f64>) -> Result<ControlResponse, ControlError> {
+        self.send(kind::CLEAR_FAULTS, 0, at, [0.0; 3])
+    }
+}

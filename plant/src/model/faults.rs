@@ -1,0 +1,52 @@
+//! Faults that change the plant itself (the sensor faults live with the sensors): a load
+//! picked up or dropped, a lost inverter phase, a DC-link sag. Discontinuous changes keep the
+//! energy balance closed by booking their energy jump.
+
+use super::plant::Plant;
+use super::state::DriveId;
+
+impl Plant {
+    /// The load mass in force [kg].
+    pub fn load_mass(&self) -> f64 {
+        self.model.mech.m
+    }
+
+    /// Change the load mass (a load picked up or dropped) with the velocities unchanged; the
+    /// change of stored energy is booked as external work. `kg` must be finite and > 0.
+    pub fn set_load_mass(&mut self, kg: f64) -> bool {
+        if !(kg.is_finite() && kg > 0.0) {
+            return false;
+        }
+        let before = self.model.stored_energy(&self.y);
+        self.model.mech.m = kg;
+        self.jump_external_j += self.model.stored_energy(&self.y) - before;
+        true
+    }
+
+    /// Open (or restore) inverter phase a of a drive. Opening it under current forces
+    /// i_a = i_α = 0 at once; the magnetic energy this releases is booked as dissipated (the
+    /// arc or the freewheeling path).
+    pub fn set_phase_loss(&mut self, d: DriveId, open: bool) {
+        let inv = &mut self.inverters[d.index()];
+        if open && !inv.phase_a_open() {
+            let before = self.model.stored_energy(&self.y);
+            self.y[d.motor_offset()] = 0.0;
+            self.jump_dissipated_j += before - self.model.stored_energy(&self.y);
+        }
+        self.inverters[d.index()].set_phase_a_open(open);
+    }
+
+    /// Change a drive's DC-link voltage [V] (finite, > 0).
+    pub fn set_dc_link_voltage(&mut self, d: DriveId, v: f64) -> bool {
+        if !(v.is_finite() && v > 0.0) {
+            return false;
+        }
+        self.inverters[d.index()].set_dc_link_voltage(v);
+        true
+    }
+
+    /// The load mass of the parameters [kg].
+    pub fn nominal_load_mass(&self) -> f64 {
+        self.params.crane.load_mass_kg
+    }
+}
