@@ -12,11 +12,15 @@
 //!   string.
 
 use core::mem::{align_of, offset_of, size_of};
+use crane_controller_sdk::wire::control::{
+    control_kind, control_status, crane_injected, drive_id, injected,
+};
 use crane_controller_sdk::wire::controller_to_plant::drive_flags;
 use crane_controller_sdk::wire::plant_to_controller::{command_flags, fault, plant_flags, status};
 use crane_controller_sdk::wire::{
-    self, clock_mode, qos, service_name, wait_mode, ControllerCommand, CraneInfo, CraneState,
-    DriveCommand, DriveInfo, DriveState, PlantInfo, PlantState, TimingCounters,
+    self, clock_mode, qos, service_name, wait_mode, ControlRequest, ControlResponse,
+    ControllerCommand, CraneInfo, CraneState, DriveCommand, DriveInfo, DriveState, PlantInfo,
+    PlantState, TimingCounters,
 };
 use iceoryx2::prelude::ZeroCopySend;
 use std::collections::BTreeMap;
@@ -78,7 +82,7 @@ fn code_layouts() -> Vec<CodeLayout> {
             sim_time_s: f64,
             publish_monotonic_ns: u64,
             plant_flags: u32,
-            _reserved: u32,
+            crane_faults: u32,
             slewing: DriveState,
             derricking: DriveState,
             crane: CraneState,
@@ -96,7 +100,7 @@ fn code_layouts() -> Vec<CodeLayout> {
             status: u32,
             fault: u32,
             command_flags: u32,
-            _reserved: u32,
+            injected_faults: u32,
             rotor_flux_alpha_wb: f64,
             rotor_flux_beta_wb: f64,
             torque_nm: f64,
@@ -199,6 +203,20 @@ fn code_layouts() -> Vec<CodeLayout> {
             trolley_resistance_n: f64,
             initial_outreach_m: f64,
         }),
+        layout!(ControlRequest {
+            kind: u32,
+            drive: u32,
+            at_sim_time_s: f64,
+            value1: f64,
+            value2: f64,
+            value3: f64,
+        }),
+        layout!(ControlResponse {
+            status: u32,
+            _reserved: u32,
+            sim_time_s: f64,
+            period_index: u64,
+        }),
     ]
 }
 
@@ -226,6 +244,7 @@ fn code_constants() -> Vec<(&'static str, Value)> {
         ("service_name::STATE", text(service_name::STATE)),
         ("service_name::COMMAND", text(service_name::COMMAND)),
         ("service_name::INFO", text(service_name::INFO)),
+        ("service_name::CONTROL", text(service_name::CONTROL)),
         ("qos::STATE_MAX_PUBLISHERS", n(qos::STATE_MAX_PUBLISHERS)),
         ("qos::STATE_MAX_SUBSCRIBERS", n(qos::STATE_MAX_SUBSCRIBERS)),
         ("qos::STATE_HISTORY", n(qos::STATE_HISTORY)),
@@ -240,6 +259,7 @@ fn code_constants() -> Vec<(&'static str, Value)> {
         ),
         ("qos::COMMAND_BUFFER", n(qos::COMMAND_BUFFER)),
         ("qos::INFO_MAX_SUBSCRIBERS", n(qos::INFO_MAX_SUBSCRIBERS)),
+        ("qos::CONTROL_MAX_CLIENTS", n(qos::CONTROL_MAX_CLIENTS)),
         ("qos::EVENT_MAX_NOTIFIERS", n(qos::EVENT_MAX_NOTIFIERS)),
         ("qos::EVENT_MAX_LISTENERS", n(qos::EVENT_MAX_LISTENERS)),
         ("clock_mode::LOCKSTEP", int(clock_mode::LOCKSTEP)),
@@ -258,6 +278,30 @@ fn code_constants() -> Vec<(&'static str, Value)> {
         ("plant_flags::PAUSED", int(plant_flags::PAUSED)),
         ("drive_flags::ENABLE", int(drive_flags::ENABLE)),
         ("drive_flags::FAULT_RESET", int(drive_flags::FAULT_RESET)),
+        ("control_kind::PAUSE", int(control_kind::PAUSE)),
+        ("control_kind::RESUME", int(control_kind::RESUME)),
+        ("control_kind::RESET", int(control_kind::RESET)),
+        ("control_kind::LOAD_MASS", int(control_kind::LOAD_MASS)),
+        ("control_kind::WIND", int(control_kind::WIND)),
+        ("control_kind::PHASE_LOSS", int(control_kind::PHASE_LOSS)),
+        ("control_kind::DC_LINK", int(control_kind::DC_LINK)),
+        ("control_kind::ENCODER", int(control_kind::ENCODER)),
+        ("control_kind::CURRENT_OFFSET", int(control_kind::CURRENT_OFFSET)),
+        ("control_kind::CLEAR_FAULTS", int(control_kind::CLEAR_FAULTS)),
+        ("drive_id::SLEWING", int(drive_id::SLEWING)),
+        ("drive_id::DERRICKING", int(drive_id::DERRICKING)),
+        ("control_status::ACCEPTED", int(control_status::ACCEPTED)),
+        ("control_status::UNKNOWN_KIND", int(control_status::UNKNOWN_KIND)),
+        ("control_status::BAD_DRIVE", int(control_status::BAD_DRIVE)),
+        ("control_status::BAD_VALUE", int(control_status::BAD_VALUE)),
+        ("control_status::SCHEDULE_FULL", int(control_status::SCHEDULE_FULL)),
+        ("injected::PHASE_LOSS", int(injected::PHASE_LOSS)),
+        ("injected::DC_LINK_SAG", int(injected::DC_LINK_SAG)),
+        ("injected::ENCODER_FROZEN", int(injected::ENCODER_FROZEN)),
+        ("injected::ENCODER_NOISY", int(injected::ENCODER_NOISY)),
+        ("injected::CURRENT_OFFSET", int(injected::CURRENT_OFFSET)),
+        ("crane_injected::LOAD_MASS", int(crane_injected::LOAD_MASS)),
+        ("crane_injected::WIND", int(crane_injected::WIND)),
     ]
 }
 
