@@ -1,7 +1,7 @@
 //! `docs/protocol.md` and the wire contract cannot drift apart: every layout table of the
 //! document is checked against the Rust payloads (offsets, sizes, types, field order and
-//! completeness, iceoryx2 type names, total sizes and alignments), and every constant table
-//! against the Rust constants.
+//! completeness, iceoryx2 type names, total sizes and alignments), the type-name table against
+//! the payload structs, and every constant table against the Rust constants.
 //!
 //! Document format parsed here:
 //! - a layout section starts with a heading line
@@ -9,7 +9,10 @@
 //!   prose) by a table `| offset | size | type | field | unit | meaning |`;
 //! - a constant row is any table row whose first cell is a back-quoted path containing `::`
 //!   (e.g. `` `status::OFF` ``) and whose second cell is a decimal integer or a back-quoted
-//!   string.
+//!   string;
+//! - the type-name table is the table with the header `| struct | iceoryx2 type name |
+//!   size [bytes] | ... |`: one row per payload struct (back-quoted struct, back-quoted type
+//!   name, size).
 
 use core::mem::{align_of, offset_of, size_of};
 use crane_controller_sdk::wire::control::{
@@ -286,15 +289,27 @@ fn code_constants() -> Vec<(&'static str, Value)> {
         ("control_kind::PHASE_LOSS", int(control_kind::PHASE_LOSS)),
         ("control_kind::DC_LINK", int(control_kind::DC_LINK)),
         ("control_kind::ENCODER", int(control_kind::ENCODER)),
-        ("control_kind::CURRENT_OFFSET", int(control_kind::CURRENT_OFFSET)),
-        ("control_kind::CLEAR_FAULTS", int(control_kind::CLEAR_FAULTS)),
+        (
+            "control_kind::CURRENT_OFFSET",
+            int(control_kind::CURRENT_OFFSET),
+        ),
+        (
+            "control_kind::CLEAR_FAULTS",
+            int(control_kind::CLEAR_FAULTS),
+        ),
         ("drive_id::SLEWING", int(drive_id::SLEWING)),
         ("drive_id::DERRICKING", int(drive_id::DERRICKING)),
         ("control_status::ACCEPTED", int(control_status::ACCEPTED)),
-        ("control_status::UNKNOWN_KIND", int(control_status::UNKNOWN_KIND)),
+        (
+            "control_status::UNKNOWN_KIND",
+            int(control_status::UNKNOWN_KIND),
+        ),
         ("control_status::BAD_DRIVE", int(control_status::BAD_DRIVE)),
         ("control_status::BAD_VALUE", int(control_status::BAD_VALUE)),
-        ("control_status::SCHEDULE_FULL", int(control_status::SCHEDULE_FULL)),
+        (
+            "control_status::SCHEDULE_FULL",
+            int(control_status::SCHEDULE_FULL),
+        ),
         ("injected::PHASE_LOSS", int(injected::PHASE_LOSS)),
         ("injected::DC_LINK_SAG", int(injected::DC_LINK_SAG)),
         ("injected::ENCODER_FROZEN", int(injected::ENCODER_FROZEN)),
@@ -679,6 +694,82 @@ fn every_constant_table_matches_the_code() {
     );
 }
 
+/// The rows of the type-name table (section 4): (line, struct, type name, size).
+fn parse_type_name_table(
+    doc: &str,
+    errors: &mut Vec<String>,
+) -> Vec<(usize, String, String, usize)> {
+    let mut out = Vec::new();
+    let mut in_table = false;
+    for (i, line) in doc.lines().enumerate() {
+        let Some(c) = cells(line) else {
+            in_table = false;
+            continue;
+        };
+        if c.len() >= 3 && c[0] == "struct" && c[1] == "iceoryx2 type name" {
+            in_table = true;
+            continue;
+        }
+        if !in_table || is_separator(&c) {
+            continue;
+        }
+        match strip_ticks(&c[2]).parse::<usize>() {
+            Ok(size) => out.push((
+                i + 1,
+                strip_ticks(&c[0]).to_string(),
+                strip_ticks(&c[1]).to_string(),
+                size,
+            )),
+            Err(_) => errors.push(format!(
+                "line {}: type-name table: size {:?} is no number",
+                i + 1,
+                c[2]
+            )),
+        }
+    }
+    out
+}
+
+#[test]
+fn the_type_name_table_lists_every_payload_struct() {
+    let doc = read_doc();
+    let mut errors = Vec::new();
+    let rows = parse_type_name_table(&doc, &mut errors);
+    let code = code_layouts();
+    for c in &code {
+        let hits: Vec<_> = rows.iter().filter(|r| r.1 == c.name).collect();
+        match hits.as_slice() {
+            [] => errors.push(format!("{} is missing from the type-name table", c.name)),
+            [(line, _, type_name, size)] => {
+                if type_name != c.type_name || *size != c.size {
+                    errors.push(format!(
+                        "line {line}: {}: {type_name:?}, {size} bytes in the type-name table; \
+                         {:?}, {} bytes in the code",
+                        c.name, c.type_name, c.size
+                    ));
+                }
+            }
+            more => errors.push(format!(
+                "{} listed {} times in the type-name table",
+                c.name,
+                more.len()
+            )),
+        }
+    }
+    for (line, name, _, _) in &rows {
+        if !code.iter().any(|c| c.name == name) {
+            errors.push(format!(
+                "line {line}: type-name table lists unknown struct {name}"
+            ));
+        }
+    }
+    assert!(
+        errors.is_empty(),
+        "{DOC_PATH} disagrees with the code:\n  {}",
+        errors.join("\n  ")
+    );
+}
+
 #[test]
 fn the_parser_sees_what_it_should() {
     // Guard against a parser that silently finds nothing.
@@ -693,4 +784,7 @@ fn the_parser_sees_what_it_should() {
     let constants = parse_constants(&doc, &mut errors);
     assert!(errors.is_empty(), "{errors:?}");
     assert_eq!(constants.len(), code_constants().len());
+    let type_names = parse_type_name_table(&doc, &mut errors);
+    assert!(errors.is_empty(), "{errors:?}");
+    assert_eq!(type_names.len(), code_layouts().len());
 }

@@ -12,4 +12,5 @@ pub mod record;
 pub mod report;
 pub mod rt;
 pub mod server;
+pub mod steplog;
 pub mod trace;

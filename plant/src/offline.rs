@@ -2,8 +2,9 @@
 
 use crate::model::params::GridParams;
 use crate::model::{DriveId, Plant, PlantParams, VoltageCommand};
-use crate::report::{sample, CharacteristicsAccumulator, RunReport};
-use crate::trace::{row, TraceError, TraceRecorder, TraceSummary};
+use crate::report::RunReport;
+use crate::steplog::StepLog;
+use crate::trace::{TraceError, TraceRecorder, TraceSummary};
 use crane_controller_sdk::control::grid::grid_voltage;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -93,42 +94,33 @@ pub fn simulate(
     if steps == 0 {
         return Err(SimulateError::Duration(opts.duration_s));
     }
-    let mut trace = opts
+    let trace = opts
         .trace
         .as_deref()
         .map(|p| TraceRecorder::create(p, 4096))
         .transpose()?;
-    let every = opts.trace_every.max(1);
-    let mut table = CharacteristicsAccumulator::default();
+    let mut log = StepLog::new(&plant, trace, opts.trace_every, true);
     let progress_every = (steps / 200).max(1);
     let start = Instant::now();
-    if let Some(t) = trace.as_mut() {
-        t.push_blocking(row(&plant));
-    }
     for k in 0..steps {
         if plant.at_control_boundary() {
             plant.apply_commands(source.commands(plant.time()));
         }
         plant.step();
-        table.add(&sample(&plant));
-        if let Some(t) = trace.as_mut() {
-            if (k + 1) % every == 0 {
-                t.push_blocking(row(&plant));
-            }
-        }
+        log.after_step(&plant);
         if k % progress_every == 0 {
             progress(k as f64 / steps as f64);
         }
     }
     let wall_s = start.elapsed().as_secs_f64();
     progress(1.0);
-    let trace = trace.map(TraceRecorder::finish).transpose()?;
+    let (characteristics, trace) = log.finish()?;
     let report = RunReport {
         duration_s: plant.time(),
         dt_s: plant.dt(),
         steps,
         wall_s,
-        characteristics: table.finish(),
+        characteristics,
         energy: plant.energy_balance().into(),
     };
     Ok(OfflineResult {
@@ -169,15 +161,11 @@ pub fn replay(
 ) -> Result<OfflineResult, ReplayError> {
     use crate::server::wire_map::voltage_command;
     let mut plant = Plant::new(&rec.params).map_err(SimulateError::from)?;
-    let mut tracer = trace
+    let tracer = trace
         .map(|p| TraceRecorder::create(p, 4096))
         .transpose()
         .map_err(SimulateError::from)?;
-    let every = trace_every.max(1);
-    if let Some(t) = tracer.as_mut() {
-        t.push_blocking(row(&plant));
-    }
-    let mut table = CharacteristicsAccumulator::default();
+    let mut log = StepLog::new(&plant, tracer, trace_every, true);
     let start = Instant::now();
     for (index, entry) in rec.entries.iter().enumerate() {
         let e = match entry {
@@ -216,25 +204,17 @@ pub fn replay(
         }
         for _ in 0..plant.steps_per_period() {
             plant.step();
-            table.add(&sample(&plant));
-            if let Some(t) = tracer.as_mut() {
-                if plant.step_index() % every == 0 {
-                    t.push_blocking(row(&plant));
-                }
-            }
+            log.after_step(&plant);
         }
     }
     let wall_s = start.elapsed().as_secs_f64();
-    let trace = tracer
-        .map(TraceRecorder::finish)
-        .transpose()
-        .map_err(SimulateError::from)?;
+    let (characteristics, trace) = log.finish().map_err(SimulateError::from)?;
     let report = RunReport {
         duration_s: plant.time(),
         dt_s: plant.dt(),
         steps: plant.step_index(),
         wall_s,
-        characteristics: table.finish(),
+        characteristics,
         energy: plant.energy_balance().into(),
     };
     Ok(OfflineResult {

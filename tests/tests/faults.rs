@@ -245,6 +245,8 @@ fn bad_control_requests_are_refused_and_the_cli_injects_faults() {
         .unwrap();
     assert!(!none.status.success());
     assert!(String::from_utf8_lossy(&none.stderr).contains("no plant is running"));
+    // Asking created the (empty) instance directory and management segment: remove them.
+    let _ = crane_controller_sdk::wire::remove_instance_files(&format!("{}-x", inst.name));
 }
 
 #[test]

@@ -5,6 +5,7 @@ mod demo;
 mod fault;
 mod monitor;
 mod motor_fit;
+mod output;
 mod params;
 mod plot;
 mod replay;

@@ -30,15 +30,8 @@ pub struct Args {
     /// Realtime: part of the control period the plant waits for its command (0..0.95).
     #[arg(long, default_value_t = 0.5)]
     command_window: f64,
-    /// Write a decimated CSV trace here.
-    #[arg(long)]
-    trace: Option<PathBuf>,
-    /// Trace sample rate [Hz].
-    #[arg(long, default_value_t = 1000.0)]
-    trace_rate: f64,
-    /// Write the JSON report here.
-    #[arg(long)]
-    report_json: Option<PathBuf>,
+    #[command(flatten)]
+    out: super::output::OutputArgs,
     /// Record the applied command stream here, for `crane-plant replay`.
     #[arg(long)]
     record: Option<PathBuf>,
@@ -59,22 +52,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "--command-window {} is invalid: expected a fraction in 0..0.95",
         a.command_window
     );
-    anyhow::ensure!(
-        a.trace_rate.is_finite() && a.trace_rate > 0.0,
-        "--trace-rate {} is invalid: expected a rate in Hz > 0",
-        a.trace_rate
-    );
     let mut opts = ServeOptions::new(&a.instance);
     opts.clock = a.clock;
     opts.wait = a.wait;
     opts.duration_s = a.duration;
     opts.command_timeout = Duration::from_secs_f64(a.command_timeout_ms / 1000.0);
     opts.realtime.command_window = a.command_window;
-    opts.trace = a.trace.clone();
+    opts.trace = a.out.trace.clone();
     opts.record = a.record.clone();
-    opts.trace_every = ((1.0 / a.trace_rate) / params.simulation.dt_s)
-        .round()
-        .max(1.0) as u64;
+    opts.trace_every = a.out.trace_every(params.simulation.dt_s)?;
     if a.clock == ClockKind::Realtime {
         let rt = crane_plant::rt::setup_realtime(a.rt_priority);
         eprintln!(
@@ -117,9 +103,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         );
     }
     print!("{}", crane_plant::report::format_table(&r.characteristics));
-    if let Some(p) = &a.report_json {
-        std::fs::write(p, serde_json::to_string_pretty(&report)? + "\n")
-            .map_err(|e| anyhow::anyhow!("cannot write report {}: {e}", p.display()))?;
+    if let Some(p) = a.out.write_report(&report)? {
         println!("report: {}", p.display());
     }
     Ok(())

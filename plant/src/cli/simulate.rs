@@ -16,15 +16,8 @@ pub struct Args {
     /// TOML parameter file laid over the defaults (see `crane-plant params`).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Write a decimated CSV trace here.
-    #[arg(long)]
-    trace: Option<PathBuf>,
-    /// Trace sample rate [Hz] (decimation of the plant step).
-    #[arg(long, default_value_t = 1000.0)]
-    trace_rate: f64,
-    /// Write the JSON report here.
-    #[arg(long)]
-    report_json: Option<PathBuf>,
+    #[command(flatten)]
+    out: super::output::OutputArgs,
     /// After the run, plot its trace as PNG figures into this folder (see `crane-plant plot`);
     /// without --trace the trace is written to DIR/trace.csv.
     #[arg(long, value_name = "DIR")]
@@ -37,15 +30,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         params.simulation.dt_s = dt;
         crane_plant::model::validate::validate(&params)?;
     }
-    anyhow::ensure!(
-        a.trace_rate.is_finite() && a.trace_rate > 0.0,
-        "--trace-rate {} is invalid: expected a rate in Hz > 0",
-        a.trace_rate
-    );
-    let trace_every = ((1.0 / a.trace_rate) / params.simulation.dt_s)
-        .round()
-        .max(1.0) as u64;
-    let trace_path = match (&a.trace, &a.plots) {
+    let trace_every = a.out.trace_every(params.simulation.dt_s)?;
+    let trace_path = match (&a.out.trace, &a.plots) {
         (Some(p), _) => Some(p.clone()),
         (None, Some(dir)) => {
             std::fs::create_dir_all(dir)
@@ -96,9 +82,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if let (Some(p), Some(t)) = (&trace_path, &result.trace) {
         println!("trace: {} rows -> {}", t.rows, p.display());
     }
-    if let Some(p) = &a.report_json {
-        std::fs::write(p, serde_json::to_string_pretty(r)? + "\n")
-            .map_err(|e| anyhow::anyhow!("cannot write report {}: {e}", p.display()))?;
+    if let Some(p) = a.out.write_report(&r)? {
         println!("report: {}", p.display());
     }
     if let (Some(dir), Some(p)) = (&a.plots, &trace_path) {

@@ -245,21 +245,18 @@ pub fn serve(
     session.finish_record()?;
     // Tell the controller and observers that the run is over (best effort).
     let _ = session.publish_final();
-    let trace_rows = match session.trace.take() {
-        Some(t) => {
-            let summary = t.finish()?;
-            session.counters.trace_rows_dropped = summary.dropped;
-            Some((summary.rows, summary.dropped))
-        }
-        None => None,
-    };
+    let (characteristics, summary) = session.log.finish()?;
+    let trace_rows = summary.map(|t| {
+        session.counters.trace_rows_dropped = t.dropped;
+        (t.rows, t.dropped)
+    });
     let p = &session.plant;
     let run = RunReport {
         duration_s: p.time(),
         dt_s: p.dt(),
         steps: p.step_index(),
         wall_s,
-        characteristics: session.table.finish(),
+        characteristics,
         energy: p.energy_balance().into(),
     };
     let _ = wire::PROTOCOL_VERSION;

@@ -7,9 +7,9 @@ use super::wire_map::voltage_command;
 use super::ServeOptions;
 use crate::model::{CommandOutcome, DriveId, Fault, Plant};
 use crate::record::{PeriodEntry, RecordError, RecordWriter};
-use crate::report::{sample, CharacteristicsAccumulator};
 use crate::rt::monotonic_ns;
-use crate::trace::{row, TraceRecorder};
+use crate::steplog::StepLog;
+use crate::trace::TraceRecorder;
 use crane_controller_sdk::wire::control::{control_kind, control_status};
 use crane_controller_sdk::wire::plant_to_controller::{command_flags, plant_flags};
 use crane_controller_sdk::wire::{
@@ -26,10 +26,8 @@ pub struct Session {
     pub ports: PlantPorts,
     /// Counters published with every state.
     pub counters: TimingCounters,
-    /// Table 1 over the run.
-    pub table: CharacteristicsAccumulator,
-    /// Trace, if recording.
-    pub trace: Option<TraceRecorder>,
+    /// Table 1 and the trace of the run.
+    pub log: StepLog,
     /// Command record for replay, if recording.
     pub recorder: Option<RecordWriter>,
     /// Lockstep: time from publishing a state to receiving the command answering it [ns].
@@ -41,8 +39,6 @@ pub struct Session {
     last_valid_ns: [u64; 2],
     controller_seen: bool,
     timeout_ns: u64,
-    trace_every: u64,
-    trace_blocking: bool,
     stop: Arc<AtomicBool>,
     end_step: Option<u64>,
     schedule: Vec<ControlRequest>,
@@ -66,16 +62,14 @@ impl Session {
         let end_step = opts
             .duration_s
             .map(|d| crate::offline::steps_for(d, plant.dt()));
-        let mut trace = trace;
-        if let Some(t) = trace.as_mut() {
-            t.push_blocking(row(&plant)); // the initial state, as `simulate` records it
-        }
+        // Lockstep is not paced: wait for the trace writer rather than lose a row.
+        let lossless = clock_mode == crane_controller_sdk::wire::clock_mode::LOCKSTEP;
+        let log = StepLog::new(&plant, trace, opts.trace_every, lossless);
         Self {
             plant,
             ports,
             counters: TimingCounters::default(),
-            table: CharacteristicsAccumulator::default(),
-            trace,
+            log,
             recorder: None,
             round_trip_ns: hdrhistogram::Histogram::new_with_bounds(1, 60_000_000_000, 3)
                 .expect("valid histogram bounds"),
@@ -85,9 +79,6 @@ impl Session {
             last_valid_ns: [0; 2],
             controller_seen: false,
             timeout_ns: crate::rt::ns(opts.command_timeout),
-            trace_every: opts.trace_every.max(1),
-            // Lockstep is not paced: wait for the writer rather than lose a row.
-            trace_blocking: clock_mode == crane_controller_sdk::wire::clock_mode::LOCKSTEP,
             stop,
             end_step,
             schedule: Vec::with_capacity(SCHEDULE_CAPACITY),
@@ -124,9 +115,7 @@ impl Session {
     }
 
     fn publish_with_flags(&mut self, plant_flags: u32) -> Result<PlantState, PortsError> {
-        if let Some(t) = &self.trace {
-            self.counters.trace_rows_dropped = t.dropped();
-        }
+        self.counters.trace_rows_dropped = self.log.dropped();
         let mut st = self
             .sensors
             .state(&self.plant, self.clock_mode, self.flags, &self.counters);
@@ -313,16 +302,7 @@ impl Session {
     pub fn advance_period(&mut self) {
         for _ in 0..self.plant.steps_per_period() {
             self.plant.step();
-            self.table.add(&sample(&self.plant));
-            if let Some(t) = self.trace.as_mut() {
-                if self.plant.step_index() % self.trace_every == 0 {
-                    if self.trace_blocking {
-                        t.push_blocking(row(&self.plant));
-                    } else {
-                        t.push(row(&self.plant));
-                    }
-                }
-            }
+            self.log.after_step(&self.plant);
         }
     }
 
