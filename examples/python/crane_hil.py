@@ -1,8 +1,8 @@
 """Python side of the crane-hil wire contract (protocol version 1).
 
 Mirrors `controller-sdk/src/wire/` of the Rust workspace: the payloads as ctypes structures with
-the same layout and iceoryx2 type names, the constants, the per-instance iceoryx2 configuration
-and a small `PlantConnection` that behaves like the Rust SDK's `PlantConnection`:
+the same layout and iceoryx2 type names, the constants, the per-instance iceoryx2 configuration,
+a small `PlantConnection` that behaves like the Rust SDK's `PlantConnection`:
 
     with PlantConnection.connect("default") as conn:
         info = conn.info
@@ -10,7 +10,16 @@ and a small `PlantConnection` that behaves like the Rust SDK's `PlantConnection`
             st = conn.receive(timeout=2.0)
             if st.plant_flags & PLANT_FINAL:
                 break
+            if st.plant_flags & PLANT_PAUSED:
+                continue  # paused: do not answer (docs/protocol.md 8.9)
             conn.send(ControllerCommand(answers_period=st.period_index, ...))
+
+and a `PlantControl` client of the control service (pause, resume, reset, fault injection; like
+the Rust SDK's `fault_injection::PlantControl`):
+
+    with PlantControl.connect("default") as ctl:
+        ctl.pause()
+        ctl.request(ControlRequest(kind=CONTROL_LOAD_MASS, at_sim_time_s=2.0, value1=3000.0))
 
 The Rust structs are authoritative. Every structure here is plain data with naturally aligned
 fields and explicit `_reserved` words (no implicit padding), so ctypes' native layout equals
@@ -72,16 +81,58 @@ COMMAND_REJECTED = 1 << 1
 
 #: plant_to_controller::plant_flags (PlantState.plant_flags)
 PLANT_FINAL = 1 << 0  # the plant stops after this state: do not answer it
-PLANT_PAUSED = 1 << 1
+PLANT_PAUSED = 1 << 1  # simulated time stands still: do not answer this state
 
 #: controller_to_plant::drive_flags (DriveCommand.flags)
 DRIVE_ENABLE = 1 << 0
 DRIVE_FAULT_RESET = 1 << 1
 
+#: control::injected (DriveState.injected_faults)
+INJECTED_PHASE_LOSS = 1 << 0  # inverter phase a open
+INJECTED_DC_LINK_SAG = 1 << 1  # DC link below its parameter
+INJECTED_ENCODER_FROZEN = 1 << 2
+INJECTED_ENCODER_NOISY = 1 << 3
+INJECTED_CURRENT_OFFSET = 1 << 4
+
+#: control::crane_injected (PlantState.crane_faults)
+CRANE_INJECTED_LOAD_MASS = 1 << 0  # load mass differs from its parameter
+CRANE_INJECTED_WIND = 1 << 1  # wind is acting
+
+#: control::control_kind (ControlRequest.kind)
+CONTROL_PAUSE = 1
+CONTROL_RESUME = 2
+CONTROL_RESET = 3
+CONTROL_LOAD_MASS = 10  # value1 [kg]
+CONTROL_WIND = 11  # value1 torque [N·m], value2 radial, value3 tangential force [N]
+CONTROL_PHASE_LOSS = 20  # drive; value1 != 0 opens phase a, 0 restores it
+CONTROL_DC_LINK = 21  # drive; value1 [V]
+CONTROL_ENCODER = 30  # drive; value1 0 healthy, 1 frozen, 2 noisy with sigma value2 [rad]
+CONTROL_CURRENT_OFFSET = 31  # drive; value1 offset on phase a, value2 on phase b [A]
+CONTROL_CLEAR_FAULTS = 40
+
+#: control::drive_id (ControlRequest.drive)
+DRIVE_SLEWING = 0
+DRIVE_DERRICKING = 1
+
+#: control::control_status (ControlResponse.status)
+CONTROL_ACCEPTED = 0
+CONTROL_UNKNOWN_KIND = 1
+CONTROL_BAD_DRIVE = 2
+CONTROL_BAD_VALUE = 3
+CONTROL_SCHEDULE_FULL = 4
+CONTROL_STATUS_NAMES = {
+    CONTROL_ACCEPTED: "ACCEPTED",
+    CONTROL_UNKNOWN_KIND: "UNKNOWN_KIND",
+    CONTROL_BAD_DRIVE: "BAD_DRIVE",
+    CONTROL_BAD_VALUE: "BAD_VALUE",
+    CONTROL_SCHEDULE_FULL: "SCHEDULE_FULL",
+}
+
 #: wire::service_name
 SERVICE_STATE = "crane/state"
 SERVICE_COMMAND = "crane/command"
 SERVICE_INFO = "crane/info"
+SERVICE_CONTROL = "crane/control"  # request-response
 
 #: wire::qos (the plant creates the services; openers ask for no more than these)
 QOS_STATE_MAX_PUBLISHERS = 1
@@ -92,6 +143,7 @@ QOS_COMMAND_MAX_PUBLISHERS = 1
 QOS_COMMAND_MAX_SUBSCRIBERS = 2
 QOS_COMMAND_BUFFER = 8
 QOS_INFO_MAX_SUBSCRIBERS = 16
+QOS_CONTROL_MAX_CLIENTS = 8
 QOS_EVENT_MAX_NOTIFIERS = 4
 QOS_EVENT_MAX_LISTENERS = 8
 
@@ -136,7 +188,7 @@ class DriveState(_Plain):
         ("status", _u32),
         ("fault", _u32),
         ("command_flags", _u32),
-        ("_reserved", _u32),
+        ("injected_faults", _u32),  # INJECTED_* bits
         # simulation truth
         ("rotor_flux_alpha_wb", _f64),
         ("rotor_flux_beta_wb", _f64),
@@ -215,7 +267,7 @@ class PlantState(_Plain):
         ("sim_time_s", _f64),
         ("publish_monotonic_ns", _u64),
         ("plant_flags", _u32),
-        ("_reserved", _u32),
+        ("crane_faults", _u32),  # CRANE_INJECTED_* bits
         ("slewing", DriveState),
         ("derricking", DriveState),
         ("crane", CraneState),
@@ -347,6 +399,38 @@ class PlantInfo(_Plain):
         return "crane_hil.PlantInfo.v1"
 
 
+class ControlRequest(_Plain):
+    """A control request (service crane/control, request-response): see CONTROL_*."""
+
+    _fields_ = [
+        ("kind", _u32),
+        ("drive", _u32),  # DRIVE_* for the drive kinds, ignored by the others
+        ("at_sim_time_s", _f64),  # < 0 or not finite: at the next control period
+        ("value1", _f64),
+        ("value2", _f64),
+        ("value3", _f64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "crane_hil.ControlRequest.v1"
+
+
+class ControlResponse(_Plain):
+    """The plant's answer to a control request."""
+
+    _fields_ = [
+        ("status", _u32),  # CONTROL_ACCEPTED or the reason of a refusal
+        ("_reserved", _u32),
+        ("sim_time_s", _f64),  # plant's simulated time when it answered
+        ("period_index", _u64),  # plant's control period when it answered
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "crane_hil.ControlResponse.v1"
+
+
 # Byte layout, computed field by field from the Rust structs (all fields naturally aligned, no
 # implicit padding), as in the Rust test `payload_sizes_are_fixed_and_8_byte_aligned` and
 # docs/protocol.md. iceoryx2 compares the top-level type name, size and alignment: a wrong size
@@ -362,6 +446,8 @@ _SIZES = {
     DriveInfo: 8 + 14 * 8,  # 120
     CraneInfo: 15 * 8,  # 120
     PlantInfo: 48 + 2 * 120 + 120,  # 408
+    ControlRequest: 8 + 4 * 8,  # 40
+    ControlResponse: 8 + 2 * 8,  # 24
 }
 for _t, _n in _SIZES.items():
     assert ctypes.sizeof(_t) == _n, f"{_t.__name__}: {ctypes.sizeof(_t)} != {_n} bytes"
@@ -657,6 +743,157 @@ class PlantConnection:
         self._node = None
 
     def __enter__(self) -> "PlantConnection":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
+
+
+# --------------------------------------------------------------------------------------------
+# Control service (fault_injection::PlantControl)
+# --------------------------------------------------------------------------------------------
+
+
+class ControlRefused(RuntimeError):
+    """The plant refused a control request; `status` is its CONTROL_* code."""
+
+    def __init__(self, message: str, status: int) -> None:
+        super().__init__(message)
+        self.status = status
+
+
+class ControlNoAnswer(TimeoutError):
+    """The plant did not answer a control request in time."""
+
+
+class PlantControl:
+    """A client of one plant's control service: pause, resume, reset, fault injection (now, or
+    at a simulated time). Release it with `close()` or use it as a context manager."""
+
+    def __init__(self) -> None:
+        self.instance = ""
+        self._node = None
+        self._service = None
+        self._client = None
+
+    @classmethod
+    def connect(cls, instance: str = DEFAULT_INSTANCE) -> "PlantControl":
+        """Connect to the control service of `instance` (raises `PlantNotRunning`)."""
+        c = cls()
+        try:
+            c.instance = instance
+            c._node = (
+                iox2.NodeBuilder.new()
+                .config(instance_config(instance))
+                .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+                .create(iox2.ServiceType.Ipc)
+            )
+            try:
+                c._service = (
+                    c._node.service_builder(iox2.ServiceName.new(SERVICE_CONTROL))
+                    .request_response(ControlRequest, ControlResponse)
+                    .open()
+                )
+            except iox2.RequestResponseOpenError as e:
+                kind = _error_kind(e)
+                if kind == "DoesNotExist":
+                    raise PlantNotRunning(
+                        f"no plant is running on instance {instance!r}"
+                    ) from None
+                if kind in ("IncompatibleTypes", "VersionMismatch", "InvalidTypeDefinition"):
+                    raise ProtocolMismatch(
+                        f"instance {instance!r}, service {SERVICE_CONTROL}: {kind}"
+                    ) from None
+                raise ConnectError(
+                    f"instance {instance!r}: opening {SERVICE_CONTROL}: {kind}"
+                ) from None
+            c._client = c._service.client_builder().create()
+            return c
+        except BaseException:
+            c.close()
+            raise
+
+    def request(self, r: ControlRequest, timeout: float = 2.0) -> ControlResponse:
+        """Send `r` and wait for the answer; raise `ControlRefused` unless it is accepted."""
+        pending = self._client.loan_uninit().write_payload(r).send()
+        deadline = time.monotonic() + timeout
+        try:
+            while True:
+                response = pending.receive()
+                if response is not None:
+                    resp = _copy(ControlResponse, response)
+                    break
+                if time.monotonic() >= deadline:
+                    raise ControlNoAnswer(
+                        f"plant on instance {self.instance!r} did not answer within {timeout} s"
+                    )
+                time.sleep(100e-6)
+        finally:
+            pending.delete()
+        if resp.status != CONTROL_ACCEPTED:
+            name = CONTROL_STATUS_NAMES.get(resp.status, "unknown status")
+            raise ControlRefused(
+                f"plant on instance {self.instance!r} refused the request "
+                f"(status {resp.status}: {name})",
+                resp.status,
+            )
+        return resp
+
+    def _send(self, kind: int, drive: int = 0, at: float | None = None, v1=0.0, v2=0.0, v3=0.0):
+        at_s = -1.0 if at is None else at
+        return self.request(ControlRequest(kind, drive, at_s, v1, v2, v3))
+
+    def pause(self, at: float | None = None) -> ControlResponse:
+        return self._send(CONTROL_PAUSE, at=at)
+
+    def resume(self) -> ControlResponse:
+        # A RESUME with a future time never becomes due on a paused plant.
+        return self._send(CONTROL_RESUME)
+
+    def reset(self, at: float | None = None) -> ControlResponse:
+        return self._send(CONTROL_RESET, at=at)
+
+    def load_mass(self, kg: float, at: float | None = None) -> ControlResponse:
+        return self._send(CONTROL_LOAD_MASS, at=at, v1=kg)
+
+    def wind(
+        self, torque_nm: float, radial_n: float, tangential_n: float, at: float | None = None
+    ) -> ControlResponse:
+        return self._send(CONTROL_WIND, at=at, v1=torque_nm, v2=radial_n, v3=tangential_n)
+
+    def phase_loss(self, drive: int, open_: bool = True, at: float | None = None):
+        return self._send(CONTROL_PHASE_LOSS, drive, at, 1.0 if open_ else 0.0)
+
+    def dc_link(self, drive: int, volts: float, at: float | None = None) -> ControlResponse:
+        return self._send(CONTROL_DC_LINK, drive, at, volts)
+
+    def encoder(self, drive: int, mode: int, sigma_rad: float = 0.0, at: float | None = None):
+        return self._send(CONTROL_ENCODER, drive, at, float(mode), sigma_rad)
+
+    def current_offset(self, drive: int, a: float, b: float = 0.0, at: float | None = None):
+        return self._send(CONTROL_CURRENT_OFFSET, drive, at, a, b)
+
+    def clear_faults(self, at: float | None = None) -> ControlResponse:
+        return self._send(CONTROL_CLEAR_FAULTS, at=at)
+
+    def close(self) -> None:
+        """Release the client, the service and the node (idempotent)."""
+        if self._client is not None:
+            try:
+                self._client.delete()
+            except Exception:
+                pass
+            self._client = None
+        self._service = None
+        self._node = None
+
+    def __enter__(self) -> "PlantControl":
         return self
 
     def __exit__(self, *exc) -> None:

@@ -78,6 +78,22 @@ pub fn run_and_report<C: Controller>(
     Ok(summary)
 }
 
+/// Run a controller and, with `--json`, print `summary(controller)` (its own figures) instead
+/// of the runner's timing line.
+pub fn run_and_print<C: Controller>(
+    controller: &mut C,
+    args: &CommonArgs,
+    summary: impl FnOnce(&C) -> String,
+) -> anyhow::Result<()> {
+    let mut common = args.clone();
+    let json = std::mem::take(&mut common.json);
+    run_and_report(controller, &common)?;
+    if json {
+        println!("{}", summary(controller));
+    }
+    Ok(())
+}
+
 /// Exit code of an example's `main`: errors printed on one line, no backtrace noise.
 pub fn exit_code(result: anyhow::Result<()>) -> std::process::ExitCode {
     match result {

@@ -5,7 +5,7 @@ use clap::Parser;
 use crane_controller_sdk::control::grid::{grid_voltage, phase_amplitude};
 use crane_controller_sdk::prelude::*;
 use crane_examples::stats::RunStats;
-use crane_examples::{run_and_report, CommonArgs};
+use crane_examples::{run_and_print, CommonArgs};
 
 /// Direct-on-line start of both drives.
 #[derive(Debug, Parser)]
@@ -59,11 +59,6 @@ fn real_main() -> anyhow::Result<()> {
         directions: [a.slewing_direction, a.derricking_direction],
         stats: RunStats::default(),
     };
-    let mut common = a.common.clone();
-    let json = std::mem::take(&mut common.json);
-    run_and_report(&mut c, &common)?;
-    if json {
-        println!("{}", c.stats.json(""));
-    }
+    run_and_print(&mut c, &a.common, |c| c.stats.json(""))?;
     Ok(())
 }

@@ -5,7 +5,7 @@ use clap::Parser;
 use crane_controller_sdk::prelude::*;
 use crane_examples::foc::{FocDrive, FocSettings};
 use crane_examples::stats::RunStats;
-use crane_examples::{exit_code, run_and_report, CommonArgs};
+use crane_examples::{exit_code, run_and_print, CommonArgs};
 
 /// Vector control of both drives.
 #[derive(Debug, Parser)]
@@ -99,11 +99,6 @@ fn real_main() -> anyhow::Result<()> {
         drives: None,
         stats: RunStats::default(),
     };
-    let mut common = a.common.clone();
-    let json = std::mem::take(&mut common.json);
-    run_and_report(&mut c, &common)?;
-    if json {
-        println!("{}", c.stats.json(""));
-    }
+    run_and_print(&mut c, &a.common, |c| c.stats.json(""))?;
     Ok(())
 }
