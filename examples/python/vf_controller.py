@@ -208,6 +208,11 @@ def control_loop(conn: ch.PlantConnection, a: argparse.Namespace, stop: dict) ->
     disabled = ch.DriveCommand.disabled
     while True:
         st = conn.receive(a.state_timeout)
+        if st.plant_flags & ch.PLANT_PAUSED and not st.plant_flags & ch.PLANT_FINAL:
+            if not stop["flag"]:
+                continue  # paused: nothing to answer (docs/protocol.md 8.9)
+            if last is not None:
+                break  # interrupted while the plant is paused
         if t0 is None:
             t0 = st.sim_time_s
         stats["slewing"].add(st.slewing)

@@ -107,7 +107,7 @@ pub fn simulate(
             plant.apply_commands(source.commands(plant.time()));
         }
         plant.step();
-        log.after_step(&plant);
+        log.after_step(&plant, [0; 2]);
         if k % progress_every == 0 {
             progress(k as f64 / steps as f64);
         }
@@ -166,6 +166,7 @@ pub fn replay(
         .transpose()
         .map_err(SimulateError::from)?;
     let mut log = StepLog::new(&plant, tracer, trace_every, true);
+    let mut sensor_faults = [crate::server::sensors::SensorFaults::default(); 2];
     let start = Instant::now();
     for (index, entry) in rec.entries.iter().enumerate() {
         let e = match entry {
@@ -178,6 +179,7 @@ pub fn replay(
                     });
                 }
                 crate::control::apply_to_plant(&mut plant, request);
+                crate::server::sensors::apply_sensor_request(&mut sensor_faults, request);
                 continue;
             }
             crate::record::Entry::Period(e) => e,
@@ -204,7 +206,7 @@ pub fn replay(
         }
         for _ in 0..plant.steps_per_period() {
             plant.step();
-            log.after_step(&plant);
+            log.after_step(&plant, [sensor_faults[0].bits(), sensor_faults[1].bits()]);
         }
     }
     let wall_s = start.elapsed().as_secs_f64();

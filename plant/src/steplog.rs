@@ -26,21 +26,21 @@ impl StepLog {
             lossless,
         };
         if let Some(t) = log.trace.as_mut() {
-            t.push_blocking(row(plant));
+            t.push_blocking(row(plant, [0; 2]));
         }
         log
     }
 
-    /// Call after every plant step.
+    /// Call after every plant step (`sensor_faults`: injected sensor-fault bits per drive).
     #[inline]
-    pub fn after_step(&mut self, plant: &Plant) {
+    pub fn after_step(&mut self, plant: &Plant, sensor_faults: [u32; 2]) {
         self.table.add(&sample(plant));
         if let Some(t) = self.trace.as_mut() {
             if plant.step_index() % self.every == 0 {
                 if self.lossless {
-                    t.push_blocking(row(plant));
+                    t.push_blocking(row(plant, sensor_faults));
                 } else {
-                    t.push(row(plant));
+                    t.push(row(plant, sensor_faults));
                 }
             }
         }

@@ -13,7 +13,7 @@ use std::sync::mpsc::{sync_channel, SyncSender, TrySendError};
 use std::thread::JoinHandle;
 
 /// Column names with units, in row order.
-pub const COLUMNS: [&str; 38] = [
+pub const COLUMNS: [&str; 46] = [
     "time[s]",
     "step[-]",
     "alpha[rad]",
@@ -52,6 +52,14 @@ pub const COLUMNS: [&str; 38] = [
     "derrick_status[-]",
     "energy_in[J]",
     "energy_residual[J]",
+    "load_mass[kg]",
+    "wind_torque[N*m]",
+    "wind_radial[N]",
+    "wind_tangential[N]",
+    "slew_dc_link[V]",
+    "derrick_dc_link[V]",
+    "slew_injected[-]",
+    "derrick_injected[-]",
 ];
 
 /// One trace row.
@@ -66,7 +74,9 @@ fn status_code(s: InverterStatus) -> f64 {
 }
 
 /// The row of the plant's current state.
-pub fn row(plant: &Plant) -> TraceRow {
+/// The row of the plant's current state; `sensor_faults` are the injected sensor-fault bits of
+/// the two drives (`wire::control::injected`), which the model itself does not know.
+pub fn row(plant: &Plant, sensor_faults: [u32; 2]) -> TraceRow {
     let mut r = [0.0; COLUMNS.len()];
     let c = plant.crane_outputs();
     let s = crate::report::sample(plant);
@@ -95,6 +105,27 @@ pub fn row(plant: &Plant) -> TraceRow {
     let e = plant.energy_balance();
     r[36] = e.input_j;
     r[37] = e.residual_j;
+    let w = plant.disturbance();
+    r[38] = plant.load_mass();
+    r[39] = w.slewing_torque_nm;
+    r[40] = w.load_radial_force_n;
+    r[41] = w.load_tangential_force_n;
+    for (k, d) in DriveId::ALL.into_iter().enumerate() {
+        let inv = plant.inverter(d);
+        r[42 + k] = inv.dc_link_voltage();
+        let nominal = match d {
+            DriveId::Slewing => plant.params().slewing_drive.inverter.dc_link_voltage_v,
+            DriveId::Derricking => plant.params().derricking_drive.inverter.dc_link_voltage_v,
+        };
+        let mut bits = sensor_faults[k];
+        if inv.phase_a_open() {
+            bits |= crane_controller_sdk::wire::control::injected::PHASE_LOSS;
+        }
+        if inv.dc_link_voltage() < nominal {
+            bits |= crane_controller_sdk::wire::control::injected::DC_LINK_SAG;
+        }
+        r[44 + k] = f64::from(bits);
+    }
     r
 }
 

@@ -307,6 +307,35 @@ fn a_run_with_injected_faults_replays_bit_for_bit() {
     );
     assert_eq!(ja["characteristics"], jb["characteristics"]);
     assert_eq!(ja["energy"], jb["energy"]);
+    // Every injected fault shows in the trace, from its time on.
+    let mut lines = ta.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| {
+        header
+            .iter()
+            .position(|h| *h == n)
+            .unwrap_or_else(|| panic!("column {n}"))
+    };
+    let (t, m, wind, sd, dd) = (
+        col("time[s]"),
+        col("load_mass[kg]"),
+        col("wind_torque[N*m]"),
+        col("slew_injected[-]"),
+        col("derrick_injected[-]"),
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let at = |time: f64| rows.iter().find(|r| r[t] >= time).unwrap();
+    assert_eq!(at(0.49)[m], 5000.0);
+    assert_eq!(at(0.51)[m], 7000.0);
+    assert_eq!(at(0.79)[wind], 0.0);
+    assert_eq!(at(0.81)[wind], 3e4);
+    assert_eq!(at(0.99)[dd] as u32 & injected::PHASE_LOSS, 0);
+    assert_ne!(at(1.01)[dd] as u32 & injected::PHASE_LOSS, 0);
+    assert_ne!(at(1.21)[sd] as u32 & injected::DC_LINK_SAG, 0);
+    assert_eq!(at(1.29)[sd] as u32 & injected::ENCODER_NOISY, 0);
+    assert_ne!(at(1.31)[sd] as u32 & injected::ENCODER_NOISY, 0);
     // The energy balance stays closed across the load-mass jump and the phase loss.
     let rel = ja["energy"]["residual_rel"].as_f64().unwrap();
     assert!(rel.abs() < 1e-4, "residual {rel}");

@@ -6,8 +6,10 @@ use crate::model::params::{DriveParams, PlantParams};
 use crate::model::sensors::{phase_currents, Encoder};
 use crate::model::{DriveId, Plant};
 use crane_controller_sdk::control::transforms::clarke;
-use crane_controller_sdk::wire::control::{crane_injected, injected};
-use crane_controller_sdk::wire::{self, CraneState, DriveState, PlantState, TimingCounters};
+use crane_controller_sdk::wire::control::{control_kind, crane_injected, injected};
+use crane_controller_sdk::wire::{
+    self, ControlRequest, CraneState, DriveState, PlantState, TimingCounters,
+};
 
 /// Encoder health.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -29,6 +31,39 @@ pub struct SensorFaults {
     /// Offsets of the phase a and b current sensors [A] (phase c is computed as −a − b, as in
     /// a drive with two current sensors).
     pub current_offset: [f64; 2],
+}
+
+impl SensorFaults {
+    /// The `wire::control::injected` bits of these faults.
+    pub fn bits(&self) -> u32 {
+        let mut bits = match self.encoder {
+            EncoderHealth::Ok => 0,
+            EncoderHealth::Frozen => injected::ENCODER_FROZEN,
+            EncoderHealth::Noisy(_) => injected::ENCODER_NOISY,
+        };
+        if self.current_offset != [0.0, 0.0] {
+            bits |= injected::CURRENT_OFFSET;
+        }
+        bits
+    }
+}
+
+/// What a (validated) control request does to the sensor faults of both drives: encoder,
+/// current offset, and clear/reset (healthy again). Other kinds leave them alone.
+pub fn apply_sensor_request(faults: &mut [SensorFaults; 2], r: &ControlRequest) {
+    let d = crate::control::drive_of(r).index();
+    match r.kind {
+        control_kind::ENCODER => {
+            faults[d].encoder = match r.value1 as u32 {
+                1 => EncoderHealth::Frozen,
+                2 => EncoderHealth::Noisy(r.value2),
+                _ => EncoderHealth::Ok,
+            }
+        }
+        control_kind::CURRENT_OFFSET => faults[d].current_offset = [r.value1, r.value2],
+        control_kind::CLEAR_FAULTS | control_kind::RESET => *faults = Default::default(),
+        _ => {}
+    }
 }
 
 /// The sensors of both drives (stateful: encoder windows, frozen readings, noise generator).
@@ -76,6 +111,11 @@ impl Sensors {
         }
     }
 
+    /// The injected sensor-fault bits of both drives.
+    pub fn fault_bits(&self) -> [u32; 2] {
+        [self.faults[0].bits(), self.faults[1].bits()]
+    }
+
     /// Healthy again, history forgotten (plant reset).
     pub fn reset(&mut self) {
         for e in &mut self.encoders {
@@ -99,14 +139,7 @@ impl Sensors {
         if inv.dc_link_voltage() < nominal {
             bits |= injected::DC_LINK_SAG;
         }
-        match f.encoder {
-            EncoderHealth::Ok => {}
-            EncoderHealth::Frozen => bits |= injected::ENCODER_FROZEN,
-            EncoderHealth::Noisy(_) => bits |= injected::ENCODER_NOISY,
-        }
-        if f.current_offset != [0.0, 0.0] {
-            bits |= injected::CURRENT_OFFSET;
-        }
+        bits |= f.bits();
         bits
     }
 

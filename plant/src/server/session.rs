@@ -225,8 +225,6 @@ impl Session {
     }
 
     fn apply_control(&mut self, r: &ControlRequest, now_ns: u64) {
-        use super::sensors::EncoderHealth;
-        let d = crate::control::drive_of(r).index();
         match r.kind {
             control_kind::PAUSE => self.paused = true,
             control_kind::RESUME => {
@@ -234,26 +232,14 @@ impl Session {
                 // The pause does not count against the controller's command timeout.
                 self.last_valid_ns = [now_ns; 2];
             }
-            control_kind::ENCODER => {
-                self.sensors.faults[d].encoder = match r.value1 as u32 {
-                    1 => EncoderHealth::Frozen,
-                    2 => EncoderHealth::Noisy(r.value2),
-                    _ => EncoderHealth::Ok,
+            _ => {
+                crate::control::apply_to_plant(&mut self.plant, r);
+                super::sensors::apply_sensor_request(&mut self.sensors.faults, r);
+                if r.kind == control_kind::RESET {
+                    self.sensors.reset();
+                    self.flags = [0; 2];
                 }
             }
-            control_kind::CURRENT_OFFSET => {
-                self.sensors.faults[d].current_offset = [r.value1, r.value2];
-            }
-            control_kind::RESET => {
-                crate::control::apply_to_plant(&mut self.plant, r);
-                self.sensors.reset();
-                self.flags = [0; 2];
-            }
-            control_kind::CLEAR_FAULTS => {
-                crate::control::apply_to_plant(&mut self.plant, r);
-                self.sensors.faults = Default::default();
-            }
-            _ => crate::control::apply_to_plant(&mut self.plant, r),
         }
     }
 
@@ -300,9 +286,10 @@ impl Session {
     /// Advance one control period (its plant steps), accumulating the report and the trace.
     #[inline]
     pub fn advance_period(&mut self) {
+        let bits = self.sensors.fault_bits();
         for _ in 0..self.plant.steps_per_period() {
             self.plant.step();
-            self.log.after_step(&self.plant);
+            self.log.after_step(&self.plant, bits);
         }
     }
 
