@@ -174,6 +174,10 @@ pub fn run_on<C: Controller>(
             return Ok(s);
         }
         if state.plant_flags & crate::wire::plant_to_controller::plant_flags::PAUSED != 0 {
+            if stop.load(Ordering::SeqCst) {
+                s.reason = StopReason::Interrupted;
+                return Ok(s);
+            }
             continue; // paused: nothing to answer until the plant resumes
         }
         if let Some(prev) = &s.last_state {

@@ -105,9 +105,9 @@ fn injected_faults_act_on_the_plant_and_show_in_the_state() {
         "the rotor did turn"
     );
 
-    // Current-sensor offset: measured phase a = truth + offset (truth from the αβ truth is not
-    // published, but phase c = −a − b and the offset shows in i_a − i_α_true... use the
-    // derricking drive, whose phase a current is zero since the phase loss).
+    // Current-sensor offset: measured phase a = truth + offset. On the derricking drive the true
+    // phase a current is zero since the phase loss, so i_a reads the offset itself; phase c is
+    // computed as −a − b, as a drive with two current sensors does.
     ctl.current_offset(DERRICKING, None, 1.5, -0.5).unwrap();
     let s = wait_for_state(&obs, w, |s| {
         s.derricking.injected_faults & injected::CURRENT_OFFSET != 0

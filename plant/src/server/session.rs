@@ -227,11 +227,12 @@ impl Session {
     fn apply_control(&mut self, r: &ControlRequest, now_ns: u64) {
         match r.kind {
             control_kind::PAUSE => self.paused = true,
-            control_kind::RESUME => {
+            control_kind::RESUME if self.paused => {
                 self.paused = false;
                 // The pause does not count against the controller's command timeout.
                 self.last_valid_ns = [now_ns; 2];
             }
+            control_kind::RESUME => {}
             _ => {
                 crate::control::apply_to_plant(&mut self.plant, r);
                 super::sensors::apply_sensor_request(&mut self.sensors.faults, r);
