@@ -270,7 +270,7 @@ impl PlantConnection {
                 WaitMode::Spin => std::hint::spin_loop(),
                 WaitMode::Event => {
                     let left = (timeout - waited).min(Duration::from_millis(10));
-                    self.state_event.timed_wait(|_| {}, left).map_err(|e| {
+                    crate::event_wait::wait_for_event(&self.state_event, left).map_err(|e| {
                         ReceiveError::Transport {
                             instance: self.instance.clone(),
                             detail: format!("{e:?}"),

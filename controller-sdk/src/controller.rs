@@ -21,7 +21,8 @@ pub struct DriveCommands {
 
 /// A drive controller: called once per control period with the plant's state.
 pub trait Controller {
-    /// Called once after connecting, with the plant's parameters.
+    /// Called after connecting, with the plant's parameters, and again when the plant's period
+    /// index goes back (a reset, or a plant restarted on the instance): start afresh.
     fn init(&mut self, _info: &PlantInfo) {}
 
     /// The commands answering `state`.
@@ -179,6 +180,12 @@ pub fn run_on<C: Controller>(
                 return Ok(s);
             }
             continue; // paused: nothing to answer until the plant resumes
+        }
+        if s.last_state
+            .is_some_and(|prev| state.period_index < prev.period_index)
+        {
+            // The plant was reset (or restarted on this instance): start the controller afresh.
+            controller.init(conn.info());
         }
         if let Some(prev) = &s.last_state {
             s.missed_periods += state.period_index.saturating_sub(prev.period_index + 1);

@@ -46,6 +46,7 @@ pub mod connection;
 pub mod control;
 pub mod controller;
 pub mod error;
+pub mod event_wait;
 pub mod fault_injection;
 pub mod prelude;
 pub mod wire;

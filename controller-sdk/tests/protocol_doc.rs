@@ -275,6 +275,7 @@ fn code_constants() -> Vec<(&'static str, Value)> {
         ("fault::NONE", int(fault::NONE)),
         ("fault::OVERCURRENT", int(fault::OVERCURRENT)),
         ("fault::COMMAND_TIMEOUT", int(fault::COMMAND_TIMEOUT)),
+        ("fault::LIMIT_SWITCH", int(fault::LIMIT_SWITCH)),
         ("command_flags::CLAMPED", int(command_flags::CLAMPED)),
         ("command_flags::REJECTED", int(command_flags::REJECTED)),
         ("plant_flags::FINAL", int(plant_flags::FINAL)),

@@ -69,10 +69,12 @@ STATUS_NAMES = {STATUS_OFF: "OFF", STATUS_RUNNING: "RUNNING", STATUS_TRIPPED: "T
 FAULT_NONE = 0
 FAULT_OVERCURRENT = 1
 FAULT_COMMAND_TIMEOUT = 2
+FAULT_LIMIT_SWITCH = 3
 FAULT_NAMES = {
     FAULT_NONE: "NONE",
     FAULT_OVERCURRENT: "OVERCURRENT",
     FAULT_COMMAND_TIMEOUT: "COMMAND_TIMEOUT",
+    FAULT_LIMIT_SWITCH: "LIMIT_SWITCH",
 }
 
 #: plant_to_controller::command_flags (DriveState.command_flags)
@@ -476,7 +478,7 @@ def check_instance_name(name: str) -> None:
 
 def instance_prefix(name: str) -> str:
     """Shared-memory file prefix: files appear as /dev/shm/<prefix>*."""
-    return f"crane_{name}_"
+    return f"crane_{name}."
 
 
 def instance_root(name: str) -> str:

@@ -28,11 +28,14 @@ pub fn validate(r: &ControlRequest) -> Result<(), u32> {
         return Err(st::BAD_DRIVE);
     }
     let finite = |v: f64| v.is_finite();
+    // Bounds keep injected values inside what the fixed step integrates and away from
+    // overflow: a load up to 100 t, wind up to 10 MN·m / 1 MN, a DC link up to 2 kV.
+    let within = |v: f64, max: f64| finite(v) && v.abs() <= max;
     let ok = match r.kind {
-        kind::LOAD_MASS => finite(r.value1) && r.value1 > 0.0,
-        kind::WIND => finite(r.value1) && finite(r.value2) && finite(r.value3),
+        kind::LOAD_MASS => within(r.value1, 1e5) && r.value1 > 0.0,
+        kind::WIND => within(r.value1, 1e7) && within(r.value2, 1e6) && within(r.value3, 1e6),
         kind::PHASE_LOSS => finite(r.value1),
-        kind::DC_LINK => finite(r.value1) && r.value1 > 0.0,
+        kind::DC_LINK => within(r.value1, 2000.0) && r.value1 > 0.0,
         kind::ENCODER => {
             (r.value1 == 0.0 || r.value1 == 1.0 || r.value1 == 2.0)
                 && (r.value1 != 2.0 || (finite(r.value2) && r.value2 >= 0.0))

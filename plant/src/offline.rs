@@ -61,6 +61,12 @@ pub enum SimulateError {
     /// Writing the trace failed.
     #[error(transparent)]
     Trace(#[from] TraceError),
+    /// The state stopped being finite.
+    #[error("the plant state became non-finite at t = {time_s} s; the run was stopped")]
+    Diverged {
+        /// Simulated time [s].
+        time_s: f64,
+    },
 }
 
 /// Result of an offline run.
@@ -108,6 +114,11 @@ pub fn simulate(
         }
         plant.step();
         log.after_step(&plant, [0; 2]);
+        if let Some(step) = plant.diverged_at() {
+            return Err(SimulateError::Diverged {
+                time_s: step as f64 * plant.dt(),
+            });
+        }
         if k % progress_every == 0 {
             progress(k as f64 / steps as f64);
         }

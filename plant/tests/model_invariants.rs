@@ -329,3 +329,37 @@ fn wind_work_enters_the_energy_balance() {
     // The radial force pushes the load outward.
     assert!(plant.crane_outputs().sway_along_rad < 0.0);
 }
+
+#[test]
+fn trolley_limit_switch_stops_an_inward_run_before_the_crane_axis() {
+    let mut p = PlantParams::default();
+    p.grid.derricking_direction = -1.0; // trolley inward, direct-on-line, for 30 s
+    let r = offline(&p, 30.0);
+    let plant = &r.plant;
+    let inv = plant.inverter(DriveId::Derricking);
+    assert_eq!(inv.fault(), crane_plant::model::Fault::LimitSwitch);
+    assert!(inv.brake_engaged());
+    let z = plant.state()[idx::Z];
+    let zmin = p.crane.trolley_min_outreach_m;
+    // Braked from 0.8 m/s by the holding brake: it stops within a few metres of the switch.
+    assert!(
+        z > zmin - 3.0 && z < zmin + 0.5,
+        "trolley stopped at z = {z} m"
+    );
+    assert!(plant.state()[idx::RATE + idx::Z].abs() < 0.05, "at rest");
+    assert!(plant.state().iter().all(|v| v.is_finite()));
+    assert!(r.report.energy.residual_rel.abs() < 1e-4);
+}
+
+#[test]
+fn a_non_finite_state_is_detected_and_stops_the_run() {
+    let mut plant = Plant::new(&PlantParams::default()).unwrap();
+    plant.set_disturbance(Disturbance {
+        slewing_torque_nm: f64::INFINITY,
+        ..Default::default()
+    });
+    for _ in 0..10 {
+        plant.step();
+    }
+    assert_eq!(plant.diverged_at(), Some(1));
+}

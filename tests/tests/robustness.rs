@@ -532,9 +532,15 @@ fn controllers_killed_at_random_moments_never_take_the_plant_down() {
     const KILLS: usize = 24;
     let mut inst = Instance::new("kill-loop");
     let report = inst.path("plant.json");
+    // 24 direct-on-line runs drive the trolley outward for a minute in all: move its outer
+    // limit switch out of the way, this test is about command timeouts.
+    let config = inst.path("wide.toml");
+    std::fs::write(&config, "[crane]\ntrolley-max-outreach-m = 1000.0\n").unwrap();
     let plant = inst.spawn_plant(&[
         "--command-timeout-ms",
         "50",
+        "--config",
+        config.to_str().unwrap(),
         "--report-json",
         report.to_str().unwrap(),
     ]);

@@ -108,9 +108,11 @@ pub fn check_instance_name(name: &str) -> Result<(), InvalidInstanceName> {
     }
 }
 
-/// Shared-memory file prefix of an instance: files appear as `/dev/shm/<prefix>*`.
+/// Shared-memory file prefix of an instance: files appear as `/dev/shm/<prefix>*`. It ends
+/// with `.`, which names cannot contain, so one instance's prefix never matches another's
+/// (`crane_a.` vs `crane_a_b.`).
 pub fn instance_prefix(name: &str) -> String {
-    format!("crane_{name}_")
+    format!("crane_{name}.")
 }
 
 /// Root path of an instance's iceoryx2 static files (with trailing `/`).

@@ -23,6 +23,9 @@ pub mod fault {
     pub const OVERCURRENT: u32 = 1;
     /// No valid command within the command timeout; cleared by the next valid command.
     pub const COMMAND_TIMEOUT: u32 = 2;
+    /// The trolley ran onto a travel limit switch (derricking drive); latched like
+    /// OVERCURRENT, after the reset the drive may move away from the limit.
+    pub const LIMIT_SWITCH: u32 = 3;
 }
 
 /// Bits of [`DriveState::command_flags`]: what the inverter did with the last command.
@@ -144,7 +147,9 @@ pub struct TimingCounters {
     pub commands_on_time: u64,
     /// Realtime: commands applied after their period (the latest valid one is used).
     pub late_commands: u64,
-    /// Commands answering a period other than the one awaited (discarded in lockstep).
+    /// Commands not applied: answering a period other than the one awaited (lockstep), a
+    /// future period, or superseded by a newer one before they were applied (realtime), or
+    /// answering a paused state.
     pub stale_commands: u64,
     /// Periods that ended without a command for them (previous voltage held).
     pub missing_commands: u64,

@@ -30,6 +30,7 @@ fn status_name(d: &DriveState) -> &'static str {
         (status::OFF, _) => "off (brake)",
         (_, fault::OVERCURRENT) => "TRIPPED: over-current",
         (_, fault::COMMAND_TIMEOUT) => "TRIPPED: command timeout",
+        (_, fault::LIMIT_SWITCH) => "TRIPPED: travel limit switch",
         _ => "TRIPPED",
     }
 }

@@ -52,6 +52,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "--command-window {} is invalid: expected a fraction in 0..0.95",
         a.command_window
     );
+    anyhow::ensure!(
+        a.record.is_none() || a.clock == ClockKind::Lockstep,
+        "--record needs --clock lockstep: the record is written on the period thread, which the \
+         real-time loop must not block"
+    );
     let mut opts = ServeOptions::new(&a.instance);
     opts.clock = a.clock;
     opts.wait = a.wait;

@@ -38,6 +38,9 @@ pub enum Fault {
     Overcurrent,
     /// No valid command within the command timeout (cleared by the next valid command).
     CommandTimeout,
+    /// The trolley ran onto a travel limit switch (latched until a fault reset; afterwards the
+    /// drive may move away from the limit, not further onto it).
+    LimitSwitch,
 }
 
 /// Operating state of the inverter.
@@ -98,11 +101,13 @@ impl InverterStage {
     pub fn set_dc_link_voltage(&mut self, v: f64) {
         self.dc_link = v;
         self.limit = v / 3f64.sqrt();
-        let [ua, ub] = self.held.voltage;
-        let mag = ua.hypot(ub);
-        if mag > self.limit {
-            let k = self.limit / mag;
-            self.held.voltage = [ua * k, ub * k];
+        let limit = self.limit;
+        for cmd in [&mut self.held, &mut self.delayed.0] {
+            let [ua, ub] = cmd.voltage;
+            let mag = ua.hypot(ub);
+            if mag > limit {
+                cmd.voltage = [ua * limit / mag, ub * limit / mag];
+            }
         }
     }
 
@@ -156,18 +161,22 @@ impl InverterStage {
 
     fn take(&mut self, cmd: VoltageCommand) {
         match self.fault {
-            Fault::Overcurrent if !cmd.enable && cmd.fault_reset => self.fault = Fault::None,
+            Fault::Overcurrent | Fault::LimitSwitch if !cmd.enable && cmd.fault_reset => {
+                self.fault = Fault::None
+            }
             Fault::CommandTimeout => self.fault = Fault::None,
             _ => {}
         }
         self.held = cmd;
     }
 
-    /// Switch off with a fault (e.g. command timeout from the server).
+    /// Switch off with a fault (e.g. command timeout from the server). A command waiting in
+    /// the one-period delay is dropped: it belongs to the time before the trip.
     pub fn trip(&mut self, fault: Fault) {
-        if self.fault != Fault::Overcurrent {
+        if !matches!(self.fault, Fault::Overcurrent | Fault::LimitSwitch) {
             self.fault = fault;
         }
+        self.delayed = (VoltageCommand::default(), false);
     }
 
     /// Trip on over-current if the current vector magnitude |i1| (the peak phase current of
@@ -176,6 +185,7 @@ impl InverterStage {
     pub fn check_current(&mut self, i1: Ab) -> bool {
         if self.fault != Fault::Overcurrent && i1[0].hypot(i1[1]) > self.trip_current {
             self.fault = Fault::Overcurrent;
+            self.delayed = (VoltageCommand::default(), false);
             return true;
         }
         false

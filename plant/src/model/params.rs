@@ -80,6 +80,11 @@ pub struct CraneParams {
     pub gravity_m_per_s2: f64,
     /// Initial outreach x0 = z0 [m] (not given by the paper).
     pub initial_outreach_m: f64,
+    /// Trolley travel limit switches: innermost outreach [m] (the derricking drive trips when
+    /// the trolley moves beyond it).
+    pub trolley_min_outreach_m: f64,
+    /// Outermost outreach [m].
+    pub trolley_max_outreach_m: f64,
 }
 
 impl Default for CraneParams {
@@ -98,6 +103,8 @@ impl Default for CraneParams {
             suspension_length_m: 10.0,
             gravity_m_per_s2: 9.81,
             initial_outreach_m: 15.0,
+            trolley_min_outreach_m: 2.5,
+            trolley_max_outreach_m: 60.0,
         }
     }
 }

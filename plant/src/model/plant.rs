@@ -170,6 +170,7 @@ pub struct Plant {
     pub(super) jump_external_j: f64,
     /// Energy lost in discontinuous changes (a phase opened under current) [J].
     pub(super) jump_dissipated_j: f64,
+    diverged_at: Option<u64>,
 }
 
 impl Plant {
@@ -196,6 +197,7 @@ impl Plant {
             steps_per_period: u64::from(params.simulation.steps_per_period()),
             jump_external_j: 0.0,
             jump_dissipated_j: 0.0,
+            diverged_at: None,
         })
     }
 
@@ -238,6 +240,7 @@ impl Plant {
         ];
         self.jump_external_j = 0.0;
         self.jump_dissipated_j = 0.0;
+        self.diverged_at = None;
     }
 
     /// Steps taken.
@@ -311,7 +314,8 @@ impl Plant {
         }
     }
 
-    /// Advance one fixed step dt with the held inputs, then check the over-current trips.
+    /// Advance one fixed step dt with the held inputs, then check the over-current trips, the
+    /// trolley's travel limit switches and that the state is still finite.
     pub fn step(&mut self) {
         let inputs = self.step_inputs();
         let model = &self.model;
@@ -322,6 +326,21 @@ impl Plant {
             let i1 = stator_current(&self.y, d);
             self.inverters[d.index()].check_current(i1);
         }
+        let (z, dz) = (self.y[idx::Z], self.y[idx::RATE + idx::Z]);
+        let c = &self.params.crane;
+        if (z < c.trolley_min_outreach_m && dz < 0.0) || (z > c.trolley_max_outreach_m && dz > 0.0)
+        {
+            self.inverters[DriveId::Derricking.index()].trip(super::inverter::Fault::LimitSwitch);
+        }
+        if self.diverged_at.is_none() && !self.y.iter().all(|v| v.is_finite()) {
+            self.diverged_at = Some(self.step_index);
+        }
+    }
+
+    /// The step at which the state stopped being finite, if it did (a fault value or a
+    /// parameter set outside what the fixed step can integrate).
+    pub fn diverged_at(&self) -> Option<u64> {
+        self.diverged_at
     }
 
     /// Terminal voltage applied to a drive's motor at the current state [V].

@@ -169,6 +169,19 @@ pub fn validate(p: &PlantParams) -> Result<(), ParamError> {
     c.positive(cp, "suspension-length-m", k.suspension_length_m);
     c.non_negative(cp, "gravity-m-per-s2", k.gravity_m_per_s2);
     c.positive(cp, "initial-outreach-m", k.initial_outreach_m);
+    c.positive(cp, "trolley-min-outreach-m", k.trolley_min_outreach_m);
+    c.field(
+        format!("{cp}trolley-max-outreach-m"),
+        k.trolley_max_outreach_m,
+        k.trolley_max_outreach_m > k.trolley_min_outreach_m,
+        "above trolley-min-outreach-m",
+    );
+    c.field(
+        format!("{cp}initial-outreach-m"),
+        k.initial_outreach_m,
+        (k.trolley_min_outreach_m..=k.trolley_max_outreach_m).contains(&k.initial_outreach_m),
+        "between the trolley's travel limits",
+    );
     let r = &p.resistance;
     c.non_negative("resistance.", "slewing-torque-nm", r.slewing_torque_nm);
     c.positive(

@@ -25,7 +25,9 @@ pub fn run(s: &mut Session, wait: WaitKind) -> Result<(), ServeError> {
         s.poll_control()?;
         s.apply_due_controls(s.now())?;
         if s.paused() {
-            // Hold the period; tell observers every 10 ms; answer control requests.
+            // Hold the period; tell observers every 10 ms; answer control requests. A pause
+            // ends any orphaned pacing: after it, the controller gets a full timeout again.
+            orphan_deadline = None;
             s.publish_paused()?;
             let until = s.now() + 10_000_000;
             while s.now() < until && !s.interrupted() {
@@ -51,16 +53,18 @@ pub fn run(s: &mut Session, wait: WaitKind) -> Result<(), ServeError> {
         };
         let mut spins: u32 = 0;
         let got = loop {
-            if let Some(cmd) = s.ports.next_command()? {
+            let polled = s.ports.next_command()?;
+            if let Some(cmd) = polled {
                 s.counters.commands_received += 1;
                 if cmd.answers_period == k {
                     break Some(cmd);
                 }
                 s.counters.stale_commands += 1;
-                continue;
             }
+            // The checks below run on empty polls and on stale ones alike, so that a controller
+            // flooding wrong answers cannot starve the timeout and the stop flag.
             spins = spins.wrapping_add(1);
-            if wait == WaitKind::Event || spins % 256 == 1 {
+            if (wait == WaitKind::Event && polled.is_none()) || spins % 256 == 1 {
                 let now = s.now();
                 if s.interrupted() {
                     return Ok(());
@@ -77,6 +81,9 @@ pub fn run(s: &mut Session, wait: WaitKind) -> Result<(), ServeError> {
                 if s.controller_seen() && now >= give_up_at {
                     break None;
                 }
+            }
+            if polled.is_some() {
+                continue;
             }
             match (wait, orphan_deadline) {
                 (WaitKind::Spin, _) | (WaitKind::Event, Some(_)) => std::hint::spin_loop(),
@@ -102,7 +109,7 @@ pub fn run(s: &mut Session, wait: WaitKind) -> Result<(), ServeError> {
         }
         let trips = s.check_timeouts(now);
         s.record(got.as_ref(), trips)?;
-        s.advance_period();
+        s.advance_period()?;
     }
     Ok(())
 }

@@ -97,6 +97,16 @@ pub enum ServeError {
     /// Options out of range.
     #[error("{0}")]
     Options(String),
+    /// The state stopped being finite (a fault value or parameters the step cannot integrate).
+    #[error(
+        "the plant state became non-finite at t = {time_s} s (step {step}); the run was stopped"
+    )]
+    Diverged {
+        /// Simulated time [s].
+        time_s: f64,
+        /// Plant step.
+        step: u64,
+    },
 }
 
 /// The report of a server run.

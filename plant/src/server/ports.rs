@@ -275,8 +275,7 @@ impl PlantPorts {
 
     /// Sleep on the command event for at most `timeout`.
     pub fn wait_command_event(&self, timeout: Duration) -> Result<(), PortsError> {
-        self.command_event
-            .timed_wait(|_| {}, timeout)
+        crane_controller_sdk::event_wait::wait_for_event(&self.command_event, timeout)
             .map_err(|e| self.transport("waiting on the command event", &e))?;
         Ok(())
     }

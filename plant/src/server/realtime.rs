@@ -78,7 +78,14 @@ pub fn run(
         let close = deadline + window_ns;
         let mut on_time = false;
         loop {
-            while let Some(cmd) = s.ports.next_command()? {
+            // At most 64 commands per look at the clock: a flooding controller cannot hold the
+            // period open past its window.
+            let mut drained = 0;
+            while drained < 64 {
+                let Some(cmd) = s.ports.next_command()? else {
+                    break;
+                };
+                drained += 1;
                 s.counters.commands_received += 1;
                 if cmd.answers_period > want {
                     s.counters.stale_commands += 1; // answers a future period: impossible, drop
@@ -129,7 +136,7 @@ pub fn run(
             s.ports.clean_dead_nodes();
         }
         s.record(applied.as_ref(), trips)?;
-        s.advance_period();
+        s.advance_period()?;
         if k % 50 == 0 {
             s.ports.refresh_connections();
         }

@@ -43,6 +43,7 @@ pub struct Session {
     end_step: Option<u64>,
     schedule: Vec<ControlRequest>,
     paused: bool,
+    last_published: Option<PlantState>,
 }
 
 /// Most control requests waiting for their time at once.
@@ -83,6 +84,7 @@ impl Session {
             end_step,
             schedule: Vec::with_capacity(SCHEDULE_CAPACITY),
             paused: false,
+            last_published: None,
         }
     }
 
@@ -121,6 +123,7 @@ impl Session {
             .state(&self.plant, self.clock_mode, self.flags, &self.counters);
         st.plant_flags = plant_flags;
         st.publish_monotonic_ns = self.ports.publish_state(&st)?;
+        self.last_published = Some(st);
         Ok(st)
     }
 
@@ -245,8 +248,24 @@ impl Session {
     }
 
     /// Publish the current state flagged PAUSED (the period does not advance).
+    /// The sensors are not sampled again: the last state is re-published with the flag (and
+    /// the current counters), so that how long a pause lasts in wall time changes nothing a
+    /// controller measures afterwards.
     pub fn publish_paused(&mut self) -> Result<PlantState, PortsError> {
-        self.publish_with_flags(plant_flags::PAUSED)
+        let Some(mut st) = self.last_published else {
+            return self.publish_with_flags(plant_flags::PAUSED);
+        };
+        if st.period_index != self.plant.period_index() || st.step_index != self.plant.step_index()
+        {
+            // A reset (or another jump) since: sample once at the new state.
+            return self.publish_with_flags(plant_flags::PAUSED);
+        }
+        self.counters.trace_rows_dropped = self.log.dropped();
+        st.timing = self.counters;
+        st.plant_flags = plant_flags::PAUSED;
+        st.publish_monotonic_ns = self.ports.publish_state(&st)?;
+        self.last_published = Some(st);
+        Ok(st)
     }
 
     /// Close the current period's input: the command applied (if any) and the trips, for the
@@ -286,11 +305,21 @@ impl Session {
 
     /// Advance one control period (its plant steps), accumulating the report and the trace.
     #[inline]
-    pub fn advance_period(&mut self) {
+    pub fn advance_period(&mut self) -> Result<(), super::ServeError> {
         let bits = self.sensors.fault_bits();
         for _ in 0..self.plant.steps_per_period() {
             self.plant.step();
             self.log.after_step(&self.plant, bits);
+        }
+        match self.plant.diverged_at() {
+            None => Ok(()),
+            Some(step) => {
+                let _ = self.publish_final();
+                Err(super::ServeError::Diverged {
+                    time_s: step as f64 * self.plant.dt(),
+                    step,
+                })
+            }
         }
     }
 

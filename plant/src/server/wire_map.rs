@@ -21,6 +21,7 @@ pub fn fault_code(f: Fault) -> u32 {
         Fault::None => fault::NONE,
         Fault::Overcurrent => fault::OVERCURRENT,
         Fault::CommandTimeout => fault::COMMAND_TIMEOUT,
+        Fault::LimitSwitch => fault::LIMIT_SWITCH,
     }
 }
 
