@@ -440,3 +440,64 @@ fn monitor_attaches_and_detaches_without_disturbing_the_plant() {
     assert_eq!(hil["characteristics"], sim["characteristics"]);
     assert_eq!(hil["energy"], sim["energy"]);
 }
+
+#[test]
+fn event_wait_mode_runs_in_both_clocks_and_stops_on_sigterm() {
+    let mut inst = Instance::new("event-mode");
+    let (report, sim_report) = (inst.path("ev.json"), inst.path("sim.json"));
+    // Lockstep with event waits: same trajectory as offline.
+    let sim = Command::new(bin("crane-plant"))
+        .args(["simulate", "--duration", "0.5", "--report-json"])
+        .arg(&sim_report)
+        .output()
+        .unwrap();
+    assert!(sim.status.success());
+    let plant = inst.spawn_plant(&[
+        "--wait",
+        "event",
+        "--duration",
+        "0.5",
+        "--command-timeout-ms",
+        "5000",
+        "--report-json",
+        report.to_str().unwrap(),
+    ]);
+    let ctrl = inst.spawn_controller("dol-controller", &[]);
+    assert!(inst.wait(ctrl, LONG).status.success());
+    assert!(inst.wait(plant, LONG).status.success());
+    let (ev, sim) = (json(&report), json(&sim_report));
+    assert_eq!(ev["counters"]["commands_on_time"], 5000);
+    assert_eq!(ev["characteristics"], sim["characteristics"]);
+    // Real time with event waits: runs to its end (a sub-µs wait must not block forever).
+    let rt_report = inst.path("rt.json");
+    let plant = inst.spawn_plant(&[
+        "--clock",
+        "realtime",
+        "--wait",
+        "event",
+        "--duration",
+        "1",
+        "--report-json",
+        rt_report.to_str().unwrap(),
+    ]);
+    let ctrl = inst.spawn_controller("echo-controller", &[]);
+    let p = inst.wait(plant, LONG);
+    assert!(p.status.success(), "{}", stderr(&p));
+    let _ = inst.wait(ctrl, LONG);
+    assert_eq!(json(&rt_report)["steps"], 20_000);
+    // SIGTERM while waiting on the event: a clean stop with the report, not an error.
+    let plant = inst.spawn_plant(&["--wait", "event", "--command-timeout-ms", "5000"]);
+    let ctrl = inst.spawn_controller("echo-controller", &[]);
+    let obs = inst.observer(LONG);
+    wait_for_state(&obs, LONG, |s| s.timing.commands_on_time > 1000).expect("running");
+    drop(obs);
+    inst.terminate(plant);
+    let p = inst.wait(plant, LONG);
+    assert!(
+        p.status.success(),
+        "plant on SIGTERM in event mode: {}",
+        stderr(&p)
+    );
+    assert!(stdout(&p).contains("served"));
+    let _ = inst.wait(ctrl, LONG);
+}
