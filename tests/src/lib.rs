@@ -2,7 +2,7 @@
 //! own iceoryx2 instance (prefix + root path), children reaped and shared memory removed.
 
 use crane_controller_sdk::prelude::*;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -216,4 +216,48 @@ pub fn stdout(o: &Output) -> String {
 /// stderr of an output as text.
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A JSON file (a run's report) parsed.
+pub fn read_json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// Run `crane-plant replay RECORD` tracing every plant step into `trace` and reporting into
+/// `report`; returns its stdout.
+pub fn replay(record: &Path, trace: &Path, report: &Path) -> String {
+    let out = Command::new(bin("crane-plant"))
+        .arg("replay")
+        .arg(record)
+        .args(["--trace-rate", "20000", "--trace"])
+        .arg(trace)
+        .arg("--report-json")
+        .arg(report)
+        .output()
+        .expect("crane-plant replay runs");
+    assert!(
+        out.status.success(),
+        "replay: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Two CSV traces are identical byte for byte; on failure, the first differing line is named.
+/// Returns the text of the first.
+pub fn assert_identical_traces(a: &Path, b: &Path) -> String {
+    let ta = std::fs::read_to_string(a).unwrap_or_else(|e| panic!("{}: {e}", a.display()));
+    let tb = std::fs::read_to_string(b).unwrap_or_else(|e| panic!("{}: {e}", b.display()));
+    if ta != tb {
+        let first = ta.lines().zip(tb.lines()).position(|(x, y)| x != y);
+        panic!(
+            "{} and {} differ, first at line {first:?} ({} vs {} lines)",
+            a.display(),
+            b.display(),
+            ta.lines().count(),
+            tb.lines().count()
+        );
+    }
+    ta
 }

@@ -5,7 +5,9 @@ use crane_controller_sdk::prelude::*;
 use crane_controller_sdk::wire::control::{control_status, crane_injected, injected};
 use crane_controller_sdk::wire::plant_to_controller::plant_flags;
 use crane_controller_sdk::wire::ControlRequest;
-use crane_hil_tests::{bin, stderr, stdout, wait_for_state, Instance};
+use crane_hil_tests::{
+    assert_identical_traces, bin, read_json, replay, stderr, stdout, wait_for_state, Instance,
+};
 use std::process::Command;
 use std::time::Duration;
 
@@ -278,33 +280,9 @@ fn a_run_with_injected_faults_replays_bit_for_bit() {
     let c = inst.spawn_controller("foc-controller", &[]);
     assert!(inst.wait(c, LONG).status.success());
     assert!(inst.wait(plant, LONG).status.success());
-    let out = Command::new(bin("crane-plant"))
-        .arg("replay")
-        .arg(&rec)
-        .args(["--trace-rate", "20000", "--trace"])
-        .arg(&b)
-        .arg("--report-json")
-        .arg(&rb)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("5 control requests"));
-    let (ta, tb) = (
-        std::fs::read_to_string(&a).unwrap(),
-        std::fs::read_to_string(&b).unwrap(),
-    );
-    if ta != tb {
-        let first = ta.lines().zip(tb.lines()).position(|(x, y)| x != y);
-        panic!("replay differs, first at line {first:?}");
-    }
-    let (ja, jb): (serde_json::Value, serde_json::Value) = (
-        serde_json::from_str(&std::fs::read_to_string(&ra).unwrap()).unwrap(),
-        serde_json::from_str(&std::fs::read_to_string(&rb).unwrap()).unwrap(),
-    );
+    assert!(replay(&rec, &b, &rb).contains("5 control requests"));
+    let ta = assert_identical_traces(&a, &b);
+    let (ja, jb) = (read_json(&ra), read_json(&rb));
     assert_eq!(ja["characteristics"], jb["characteristics"]);
     assert_eq!(ja["energy"], jb["energy"]);
     // Every injected fault shows in the trace, from its time on.

@@ -3,15 +3,16 @@
 
 use crane_controller_sdk::prelude::*;
 use crane_controller_sdk::wire::plant_to_controller::{command_flags, fault, status};
-use crane_hil_tests::{bin, stderr, stdout, wait_for_state, Instance};
+use crane_hil_tests::{
+    assert_identical_traces, bin, read_json, replay, stderr, stdout, wait_for_state, Instance,
+};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
 const LONG: Duration = Duration::from_secs(60);
 
 fn json(path: &std::path::Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&text).expect("valid JSON report")
+    read_json(path)
 }
 
 #[test]
@@ -52,13 +53,8 @@ fn lockstep_dol_through_the_hil_path_reproduces_simulate_bit_for_bit() {
     assert!(p.status.success(), "plant: {}", stderr(&p));
 
     // Every plant step of both runs, printed with round-trip precision, is identical.
-    let a = std::fs::read_to_string(&sim_trace).unwrap();
-    let b = std::fs::read_to_string(&hil_trace).unwrap();
+    let a = assert_identical_traces(&sim_trace, &hil_trace);
     assert_eq!(a.lines().count(), 20_001 + 1, "header + every step");
-    if a != b {
-        let first = a.lines().zip(b.lines()).position(|(x, y)| x != y);
-        panic!("traces differ, first at line {first:?}");
-    }
     let (rs, rh) = (json(&sim_report), json(&hil_report));
     assert_eq!(rs["characteristics"], rh["characteristics"]);
     assert_eq!(rs["energy"], rh["energy"]);
@@ -364,27 +360,9 @@ fn replay_of_a_recorded_run_reproduces_it_bit_for_bit() {
         "{hil}"
     );
 
-    let out = Command::new(bin("crane-plant"))
-        .arg("replay")
-        .arg(&rec)
-        .args(["--trace-rate", "20000", "--trace"])
-        .arg(&re_trace)
-        .arg("--report-json")
-        .arg(&re_report)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let a = std::fs::read_to_string(&hil_trace).unwrap();
-    let b = std::fs::read_to_string(&re_trace).unwrap();
+    replay(&rec, &re_trace, &re_report);
+    let a = assert_identical_traces(&hil_trace, &re_trace);
     assert_eq!(a.lines().count(), 40_002);
-    if a != b {
-        let first = a.lines().zip(b.lines()).position(|(x, y)| x != y);
-        panic!("replay differs from the recorded run, first at line {first:?}");
-    }
     let re = json(&re_report);
     assert_eq!(hil["characteristics"], re["characteristics"]);
     assert_eq!(hil["energy"], re["energy"]);

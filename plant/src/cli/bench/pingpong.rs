@@ -32,26 +32,48 @@ fn service_name(n: &str) -> anyhow::Result<ServiceName> {
         .map_err(|e| anyhow::anyhow!("service name {n}: {e:?}"))
 }
 
-/// The ping side: `count` round trips after `warmup`; returns the round-trip histogram.
-pub fn iceoryx2_ping(instance: &str, count: u64, warmup: u64) -> anyhow::Result<Histogram<u64>> {
-    let node = node(instance)?;
-    let err = |e: &dyn std::fmt::Debug| anyhow::anyhow!("iceoryx2: {e:?}");
-    let ping = node
-        .service_builder(&service_name(PING)?)
-        .publish_subscribe::<PlantState>()
+type Ipc = ipc::Service;
+
+fn err(e: &dyn std::fmt::Debug) -> anyhow::Error {
+    anyhow::anyhow!("iceoryx2: {e:?}")
+}
+
+/// A publisher on service `out` and a subscriber on service `back`.
+fn ports<O, B>(
+    node: &Node<Ipc>,
+    out: &str,
+    back: &str,
+) -> anyhow::Result<(
+    iceoryx2::port::publisher::Publisher<Ipc, O, ()>,
+    iceoryx2::port::subscriber::Subscriber<Ipc, B, ()>,
+)>
+where
+    O: std::fmt::Debug + ZeroCopySend + 'static,
+    B: std::fmt::Debug + ZeroCopySend + 'static,
+{
+    let publisher = node
+        .service_builder(&service_name(out)?)
+        .publish_subscribe::<O>()
         .open_or_create()
         .map_err(|e| err(&e))?
         .publisher_builder()
         .create()
         .map_err(|e| err(&e))?;
-    let pong = node
-        .service_builder(&service_name(PONG)?)
-        .publish_subscribe::<ControllerCommand>()
+    let subscriber = node
+        .service_builder(&service_name(back)?)
+        .publish_subscribe::<B>()
         .open_or_create()
         .map_err(|e| err(&e))?
         .subscriber_builder()
         .create()
         .map_err(|e| err(&e))?;
+    Ok((publisher, subscriber))
+}
+
+/// The ping side: `count` round trips after `warmup`; returns the round-trip histogram.
+pub fn iceoryx2_ping(instance: &str, count: u64, warmup: u64) -> anyhow::Result<Histogram<u64>> {
+    let node = node(instance)?;
+    let (ping, pong) = ports::<PlantState, ControllerCommand>(&node, PING, PONG)?;
     let mut h = hist();
     let deadline = Instant::now() + Duration::from_secs(30);
     let mut k: u64 = 0;
@@ -93,23 +115,7 @@ pub fn iceoryx2_ping(instance: &str, count: u64, warmup: u64) -> anyhow::Result<
 /// The pong side: answer `count + warmup` pings, then exit.
 pub fn iceoryx2_pong(instance: &str, total: u64) -> anyhow::Result<()> {
     let node = node(instance)?;
-    let err = |e: &dyn std::fmt::Debug| anyhow::anyhow!("iceoryx2: {e:?}");
-    let ping = node
-        .service_builder(&service_name(PING)?)
-        .publish_subscribe::<PlantState>()
-        .open_or_create()
-        .map_err(|e| err(&e))?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| err(&e))?;
-    let pong = node
-        .service_builder(&service_name(PONG)?)
-        .publish_subscribe::<ControllerCommand>()
-        .open_or_create()
-        .map_err(|e| err(&e))?
-        .publisher_builder()
-        .create()
-        .map_err(|e| err(&e))?;
+    let (pong, ping) = ports::<ControllerCommand, PlantState>(&node, PONG, PING)?;
     let deadline = Instant::now() + Duration::from_secs(60);
     let mut answered = 0;
     while answered < total && Instant::now() < deadline {
