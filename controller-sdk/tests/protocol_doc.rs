@@ -170,6 +170,8 @@ fn code_layouts() -> Vec<CodeLayout> {
             slewing: DriveInfo,
             derricking: DriveInfo,
             crane: CraneInfo,
+            slewing_command_delay_periods: u32,
+            derricking_command_delay_periods: u32,
         }),
         layout!(DriveInfo {
             pole_pairs: u32,

@@ -394,6 +394,8 @@ class PlantInfo(_Plain):
         ("slewing", DriveInfo),
         ("derricking", DriveInfo),
         ("crane", CraneInfo),
+        ("slewing_command_delay_periods", _u32),
+        ("derricking_command_delay_periods", _u32),
     ]
 
     @staticmethod
@@ -447,7 +449,7 @@ _SIZES = {
     ControllerCommand: 16 + 2 * 24,  # 64
     DriveInfo: 8 + 14 * 8,  # 120
     CraneInfo: 15 * 8,  # 120
-    PlantInfo: 48 + 2 * 120 + 120,  # 408
+    PlantInfo: 48 + 2 * 120 + 120 + 8,  # 416
     ControlRequest: 8 + 4 * 8,  # 40
     ControlResponse: 8 + 2 * 8,  # 24
 }

@@ -479,3 +479,35 @@ fn event_wait_mode_runs_in_both_clocks_and_stops_on_sigterm() {
     assert!(stdout(&p).contains("served"));
     let _ = inst.wait(ctrl, LONG);
 }
+
+#[test]
+fn plant_info_announces_the_parameters_a_model_based_controller_needs() {
+    let mut inst = Instance::new("plant-info");
+    let config = inst.path("delay.toml");
+    std::fs::write(
+        &config,
+        "[derricking-drive.inverter]\none-period-delay = true\n",
+    )
+    .unwrap();
+    let plant = inst.spawn_plant(&["--config", config.to_str().unwrap()]);
+    let obs = inst.observer(LONG);
+    let info = *obs.info();
+    assert_eq!(
+        info.protocol_version,
+        crane_controller_sdk::wire::PROTOCOL_VERSION
+    );
+    assert_eq!(
+        (info.dt_s, info.control_period_s, info.steps_per_period),
+        (50e-6, 100e-6, 2)
+    );
+    assert_eq!(info.slewing_command_delay_periods, 0);
+    assert_eq!(info.derricking_command_delay_periods, 1);
+    assert_eq!(info.slewing.pole_pairs, 3);
+    assert!((info.slewing.gear_ratio - 1429.0).abs() < 1e-12);
+    assert!((info.derricking.voltage_limit_v - 560.0 / 3f64.sqrt()).abs() < 1e-9);
+    assert!((1.0..2.0).contains(&info.slewing.stator_resistance_ohm));
+    assert_eq!(info.crane.load_mass_kg, 5000.0);
+    assert_eq!(info.plant_pid, u64::from(inst.pid(plant)));
+    drop(obs);
+    inst.kill(plant);
+}

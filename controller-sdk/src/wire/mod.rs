@@ -173,7 +173,7 @@ mod tests {
         assert_eq!(size_of::<ControllerCommand>(), 64);
         assert_eq!(size_of::<DriveInfo>(), 8 + 14 * 8);
         assert_eq!(size_of::<CraneInfo>(), 15 * 8);
-        assert_eq!(size_of::<PlantInfo>(), 48 + 2 * 120 + 120);
+        assert_eq!(size_of::<PlantInfo>(), 48 + 2 * 120 + 120 + 8);
         for a in [
             align_of::<PlantState>(),
             align_of::<ControllerCommand>(),

@@ -106,4 +106,9 @@ pub struct PlantInfo {
     pub derricking: DriveInfo,
     /// Crane.
     pub crane: CraneInfo,
+    /// Control periods between a command and its taking effect at the slewing inverter (0, or 1
+    /// with `one-period-delay`).
+    pub slewing_command_delay_periods: u32,
+    /// The same for the derricking inverter.
+    pub derricking_command_delay_periods: u32,
 }

@@ -105,5 +105,7 @@ pub fn plant_info(p: &PlantParams, clock_mode: u32, wait_mode: u32, timeout_s: f
             trolley_resistance_n: p.resistance.trolley_force_n,
             initial_outreach_m: x0,
         },
+        slewing_command_delay_periods: u32::from(s.inverter.one_period_delay),
+        derricking_command_delay_periods: u32::from(d.inverter.one_period_delay),
     }
 }
