@@ -261,3 +261,33 @@ pub fn assert_identical_traces(a: &Path, b: &Path) -> String {
     }
     ta
 }
+
+/// The instance's shared-memory files and the entries below its root path.
+pub fn instance_files(name: &str) -> (Vec<String>, Vec<String>) {
+    let prefix = crane_controller_sdk::wire::instance_prefix(name);
+    let shm = std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(&prefix))
+                .collect()
+        })
+        .unwrap_or_default();
+    fn walk(dir: &std::path::Path, out: &mut Vec<String>) {
+        if let Ok(d) = std::fs::read_dir(dir) {
+            for e in d.flatten() {
+                let p = e.path();
+                out.push(p.display().to_string());
+                if p.is_dir() {
+                    walk(&p, out);
+                }
+            }
+        }
+    }
+    let mut root = Vec::new();
+    walk(
+        std::path::Path::new(&crane_controller_sdk::wire::instance_root(name)),
+        &mut root,
+    );
+    (shm, root)
+}

@@ -6,8 +6,8 @@
 use crane_controller_sdk::prelude::*;
 use crane_controller_sdk::wire::controller_to_plant::drive_flags;
 use crane_controller_sdk::wire::plant_to_controller::{command_flags, fault, plant_flags, status};
-use crane_hil_tests::{bin, stderr, stdout, wait_for_state, Instance};
-use std::process::{Command, Output};
+use crane_hil_tests::{instance_files, stderr, stdout, wait_for_state, Instance};
+use std::process::Output;
 use std::time::{Duration, Instant};
 
 const LONG: Duration = Duration::from_secs(60);
@@ -174,36 +174,6 @@ fn signal(inst: &Instance, k: usize, sig: libc::c_int) {
     // SAFETY: kill(2) with the pid of our own, not yet reaped child and a valid signal number.
     let rc = unsafe { libc::kill(inst.pid(k) as libc::pid_t, sig) };
     assert_eq!(rc, 0, "kill({}, {sig})", inst.pid(k));
-}
-
-/// The instance's shared-memory files and the entries below its root path.
-fn instance_files(name: &str) -> (Vec<String>, Vec<String>) {
-    let prefix = crane_controller_sdk::wire::instance_prefix(name);
-    let shm = std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.flatten()
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|n| n.starts_with(&prefix))
-                .collect()
-        })
-        .unwrap_or_default();
-    fn walk(dir: &std::path::Path, out: &mut Vec<String>) {
-        if let Ok(d) = std::fs::read_dir(dir) {
-            for e in d.flatten() {
-                let p = e.path();
-                out.push(p.display().to_string());
-                if p.is_dir() {
-                    walk(&p, out);
-                }
-            }
-        }
-    }
-    let mut root = Vec::new();
-    walk(
-        std::path::Path::new(&crane_controller_sdk::wire::instance_root(name)),
-        &mut root,
-    );
-    (shm, root)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -915,127 +885,4 @@ fn stale_shared_memory_of_a_crashed_run_never_blocks_the_next_start() {
             root.len()
         );
     }
-}
-
-// ---------------------------------------------------------------------------------------------
-// 5. Command line and configuration abuse
-// ---------------------------------------------------------------------------------------------
-
-/// Run `crane-plant ARGS`; the failure description if it is not refused cleanly with a message
-/// containing every one of `expect`.
-fn refused(inst: &mut Instance, args: &[&str], expect: &[&str]) -> Option<String> {
-    let mut cmd = Command::new(bin("crane-plant"));
-    cmd.args(args);
-    let k = inst.spawn("cli", cmd);
-    let out = inst.wait(k, Duration::from_secs(30));
-    let err = stderr(&out);
-    let problem = if out.status.success() {
-        Some("exit status 0".to_string())
-    } else if out.status.code().is_none() {
-        Some(format!("killed by a signal: {:?}", out.status))
-    } else if err.contains("panicked") {
-        Some("panicked".to_string())
-    } else {
-        expect
-            .iter()
-            .find(|e| !err.contains(**e))
-            .map(|e| format!("message does not contain {e:?}"))
-    };
-    problem.map(|p| format!("crane-plant {}: {p}\nstderr: {err}", args.join(" ")))
-}
-
-#[test]
-fn malformed_command_lines_and_configs_are_refused_with_a_message() {
-    let mut inst = Instance::new("cli-abuse");
-    let name = inst.name.clone();
-    let write = |file: &str, text: &str| {
-        let p = inst.path(file);
-        std::fs::write(&p, text).unwrap();
-        p.to_str().unwrap().to_string()
-    };
-    let unknown_key = write("unknown.toml", "[crane]\nload-mass-kgg = 5000.0\n");
-    let negative_mass = write("negative.toml", "[crane]\nload-mass-kg = -5000.0\n");
-    let coarse_step = write("dt.toml", "[simulation]\ndt-s = 1e-2\n");
-    let missing = inst.path("missing.toml").to_str().unwrap().to_string();
-    let serve = |rest: &[&str]| -> Vec<String> {
-        let mut v = vec!["serve".to_string(), "--instance".into(), name.clone()];
-        v.extend(rest.iter().map(|s| s.to_string()));
-        v
-    };
-    let cases: Vec<(Vec<String>, Vec<&str>)> = vec![
-        (serve(&["--no-such-option"]), vec!["--no-such-option"]),
-        (serve(&["--duration", "-1"]), vec!["'-1'"]),
-        (serve(&["--duration=-1"]), vec!["duration", "-1"]),
-        (serve(&["--duration", "nan"]), vec!["duration", "NaN"]),
-        (
-            serve(&["--command-timeout-ms", "0"]),
-            vec!["--command-timeout-ms", "0"],
-        ),
-        (
-            vec!["serve".into(), "--instance".into(), "a/b".into()],
-            vec!["instance name", "a/b"],
-        ),
-        (
-            serve(&["--config", &missing]),
-            vec!["cannot read config file", "missing.toml"],
-        ),
-        (
-            serve(&["--config", &unknown_key]),
-            vec!["unknown.toml", "load-mass-kgg"],
-        ),
-        (
-            serve(&["--config", &negative_mass]),
-            vec!["crane.load-mass-kg", "-5000"],
-        ),
-        (serve(&["--config", &coarse_step]), vec!["dt.toml", "dt-s"]),
-        (
-            vec![
-                "simulate".into(),
-                "--trace".into(),
-                "/nonexistent-dir/x.csv".into(),
-            ],
-            vec!["/nonexistent-dir/x.csv"],
-        ),
-        (
-            vec!["motor-fit".into(), "--efficiency".into(), "1.5".into()],
-            vec!["efficiency", "1.5"],
-        ),
-    ];
-    let started = Instant::now();
-    let mut failures = Vec::new();
-    for (args, expect) in &cases {
-        let args: Vec<&str> = args.iter().map(String::as_str).collect();
-        failures.extend(refused(&mut inst, &args, expect));
-    }
-    eprintln!(
-        "cli abuse: {} malformed invocations in {:?}",
-        cases.len(),
-        started.elapsed()
-    );
-    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
-    // A refused serve took nothing: no shared memory of the instance.
-    let (shm, _) = instance_files(&name);
-    assert!(
-        shm.iter().all(|f| f.ends_with("global_mgmt")),
-        "refused starts left shared memory: {shm:?}"
-    );
-}
-
-#[test]
-fn serve_refuses_a_command_timeout_too_large_for_a_duration() {
-    let mut inst = Instance::new("cli-timeout");
-    let name = inst.name.clone();
-    // Finite and > 0, so it passes the check, but 1e297 s is no `Duration`.
-    let failure = refused(
-        &mut inst,
-        &[
-            "serve",
-            "--instance",
-            &name,
-            "--command-timeout-ms",
-            "1e300",
-        ],
-        &["--command-timeout-ms"],
-    );
-    assert!(failure.is_none(), "{}", failure.unwrap_or_default());
 }
