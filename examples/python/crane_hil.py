@@ -541,7 +541,26 @@ def _copy(t, sample):
     return v
 
 
-class PlantConnection:
+class _Closing:
+    """Context-manager and finaliser behaviour of the classes that own iceoryx2 ports."""
+
+    def close(self) -> None:  # overridden
+        raise NotImplementedError
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
+
+
+class PlantConnection(_Closing):
     """A live connection to one plant instance (controller or observer).
 
     Create it with `PlantConnection.connect(...)` and release it with `close()` (or use it as
@@ -746,17 +765,6 @@ class PlantConnection:
         # iceoryx2's Python Node has no delete(): dropping the last reference releases it.
         self._node = None
 
-    def __enter__(self) -> "PlantConnection":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:
-            pass
 
 
 # --------------------------------------------------------------------------------------------
@@ -776,7 +784,7 @@ class ControlNoAnswer(TimeoutError):
     """The plant did not answer a control request in time."""
 
 
-class PlantControl:
+class PlantControl(_Closing):
     """A client of one plant's control service: pause, resume, reset, fault injection (now, or
     at a simulated time). Release it with `close()` or use it as a context manager."""
 
@@ -897,14 +905,3 @@ class PlantControl:
         self._service = None
         self._node = None
 
-    def __enter__(self) -> "PlantControl":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:
-            pass

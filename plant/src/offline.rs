@@ -126,14 +126,7 @@ pub fn simulate(
     let wall_s = start.elapsed().as_secs_f64();
     progress(1.0);
     let (characteristics, trace) = log.finish()?;
-    let report = RunReport {
-        duration_s: plant.time(),
-        dt_s: plant.dt(),
-        steps,
-        wall_s,
-        characteristics,
-        energy: plant.energy_balance().into(),
-    };
+    let report = RunReport::of(&plant, wall_s, characteristics);
     Ok(OfflineResult {
         report,
         plant,
@@ -222,14 +215,7 @@ pub fn replay(
     }
     let wall_s = start.elapsed().as_secs_f64();
     let (characteristics, trace) = log.finish().map_err(SimulateError::from)?;
-    let report = RunReport {
-        duration_s: plant.time(),
-        dt_s: plant.dt(),
-        steps: plant.step_index(),
-        wall_s,
-        characteristics,
-        energy: plant.energy_balance().into(),
-    };
+    let report = RunReport::of(&plant, wall_s, characteristics);
     Ok(OfflineResult {
         report,
         plant,

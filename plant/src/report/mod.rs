@@ -53,6 +53,20 @@ pub struct RunReport {
     pub energy: EnergyReport,
 }
 
+impl RunReport {
+    /// The report of a run that has brought `plant` to its current state from step 0.
+    pub fn of(plant: &Plant, wall_s: f64, characteristics: Characteristics) -> Self {
+        Self {
+            duration_s: plant.time(),
+            dt_s: plant.dt(),
+            steps: plant.step_index(),
+            wall_s,
+            characteristics,
+            energy: plant.energy_balance().into(),
+        }
+    }
+}
+
 /// The Table 1 sample of the plant's current state.
 pub fn sample(plant: &Plant) -> Sample {
     let y = plant.state();

@@ -11,7 +11,7 @@ pub mod wire_map;
 use crate::model::{Plant, PlantParams};
 use crate::report::RunReport;
 use crate::trace::{TraceError, TraceRecorder};
-use crane_controller_sdk::wire::{self, clock_mode, wait_mode, TimingCounters};
+use crane_controller_sdk::wire::{clock_mode, wait_mode, TimingCounters};
 use ports::{PlantPorts, PortsError};
 use session::Session;
 use std::path::PathBuf;
@@ -261,15 +261,7 @@ pub fn serve(
         (t.rows, t.dropped)
     });
     let p = &session.plant;
-    let run = RunReport {
-        duration_s: p.time(),
-        dt_s: p.dt(),
-        steps: p.step_index(),
-        wall_s,
-        characteristics,
-        energy: p.energy_balance().into(),
-    };
-    let _ = wire::PROTOCOL_VERSION;
+    let run = RunReport::of(p, wall_s, characteristics);
     Ok(ServeReport {
         instance: opts.instance.clone(),
         clock: opts.clock,

@@ -83,11 +83,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             blocking,
         } => {
             let socket = std::net::UdpSocket::bind(("127.0.0.1", port))?;
-            return if blocking {
-                pingpong::udp_pong_blocking(&socket, total)
-            } else {
-                pingpong::udp_pong(&socket, total)
-            };
+            return pingpong::udp_pong(&socket, total, blocking);
         }
         What::Step { steps } => {
             out.insert("step".into(), bench_step(steps)?);
@@ -291,11 +287,7 @@ fn bench_latency(count: u64) -> anyhow::Result<Value> {
         let pong = spawn(&mut cmd)?;
         std::thread::sleep(Duration::from_millis(100));
         let peer = format!("127.0.0.1:{port}");
-        let h = if blocking {
-            pingpong::udp_ping_blocking(&socket, &peer, count, WARMUP)?
-        } else {
-            pingpong::udp_ping(&socket, &peer, count, WARMUP)?
-        };
+        let h = pingpong::udp_ping(&socket, &peer, count, WARMUP, blocking)?;
         let _ = finish(pong, "UDP pong", Duration::from_secs(10));
         modes.insert(mode.into(), percentiles(&h));
     }

@@ -140,37 +140,50 @@ pub fn iceoryx2_pong(instance: &str, total: u64) -> anyhow::Result<()> {
 const STATE_BYTES: usize = std::mem::size_of::<PlantState>();
 const COMMAND_BYTES: usize = std::mem::size_of::<ControllerCommand>();
 
-/// UDP ping side on loopback: `count` round trips to `peer` after `warmup`.
+/// UDP ping side on loopback: `count` round trips to `peer` after `warmup`. `blocking`: the
+/// receive sleeps in the kernel, as a socket-based co-simulation usually waits; otherwise it
+/// busy-polls a non-blocking socket, the waiting strategy of `plant_spin`.
 pub fn udp_ping(
     socket: &UdpSocket,
     peer: &str,
     count: u64,
     warmup: u64,
+    blocking: bool,
 ) -> anyhow::Result<Histogram<u64>> {
-    socket.set_nonblocking(true)?;
+    socket.set_nonblocking(!blocking)?;
+    socket.set_read_timeout(Some(Duration::from_millis(50)))?;
     let mut h = hist();
-    let out = [0u8; STATE_BYTES];
     let mut buf = [0u8; 2048];
     let mut k = 0u64;
-    let deadline = Instant::now() + Duration::from_secs(60);
+    let deadline = Instant::now() + Duration::from_secs(120);
     while k < count + warmup {
-        let mut msg = out;
+        let mut msg = [0u8; STATE_BYTES];
         msg[..8].copy_from_slice(&k.to_le_bytes());
         let t0 = monotonic_ns();
         socket.send_to(&msg, peer)?;
-        let resend_at = monotonic_ns() + 50_000_000;
+        // No answer within 50 ms: send again (the pong side may not be up yet).
+        let resend_at = t0 + 50_000_000;
         loop {
             match socket.recv(&mut buf) {
                 Ok(n) if n >= 8 && u64::from_le_bytes(buf[..8].try_into().unwrap()) == k => {
-                    let t1 = monotonic_ns();
                     if k >= warmup {
-                        let _ = h.record((t1 - t0).max(1));
+                        let _ = h.record((monotonic_ns() - t0).max(1));
                     }
                     k += 1;
                     break;
                 }
                 Ok(_) => {}
-                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => std::hint::spin_loop(),
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock && !blocking => {
+                    std::hint::spin_loop()
+                }
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                    ) =>
+                {
+                    break
+                }
                 Err(e) => return Err(e.into()),
             }
             if monotonic_ns() > resend_at {
@@ -185,88 +198,35 @@ pub fn udp_ping(
     Ok(h)
 }
 
-/// UDP ping side with blocking receives, as a socket-based co-simulation usually waits.
-pub fn udp_ping_blocking(
-    socket: &UdpSocket,
-    peer: &str,
-    count: u64,
-    warmup: u64,
-) -> anyhow::Result<Histogram<u64>> {
-    socket.set_nonblocking(false)?;
-    socket.set_read_timeout(Some(Duration::from_millis(50)))?;
-    let mut h = hist();
-    let out = [0u8; STATE_BYTES];
-    let mut buf = [0u8; 2048];
-    let mut k = 0u64;
-    let deadline = Instant::now() + Duration::from_secs(120);
-    while k < count + warmup {
-        let mut msg = out;
-        msg[..8].copy_from_slice(&k.to_le_bytes());
-        let t0 = monotonic_ns();
-        socket.send_to(&msg, peer)?;
-        loop {
-            match socket.recv(&mut buf) {
-                Ok(n) if n >= 8 && u64::from_le_bytes(buf[..8].try_into().unwrap()) == k => {
-                    let t1 = monotonic_ns();
-                    if k >= warmup {
-                        let _ = h.record((t1 - t0).max(1));
-                    }
-                    k += 1;
-                    break;
-                }
-                Ok(_) => {}
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                    ) =>
-                {
-                    break
-                }
-                Err(e) => return Err(e.into()),
-            }
-        }
-        anyhow::ensure!(
-            Instant::now() < deadline,
-            "UDP ping-pong: no answer from the pong process"
-        );
-    }
-    Ok(h)
-}
-
-/// UDP pong side with a blocking receive.
-pub fn udp_pong_blocking(socket: &UdpSocket, total: u64) -> anyhow::Result<()> {
+/// UDP pong side: echo a command-sized answer to each ping, `total` times (or until nothing
+/// came for 10 s), blocking or busy-polling as the ping side.
+pub fn udp_pong(socket: &UdpSocket, total: u64, blocking: bool) -> anyhow::Result<()> {
+    socket.set_nonblocking(!blocking)?;
     socket.set_read_timeout(Some(Duration::from_secs(10)))?;
     let mut buf = [0u8; 2048];
     let mut answer = [0u8; COMMAND_BYTES];
-    for _ in 0..total {
-        let Ok((n, from)) = socket.recv_from(&mut buf) else {
-            break;
-        };
-        if n >= 8 {
-            answer[..8].copy_from_slice(&buf[..8]);
-            socket.send_to(&answer, from)?;
-        }
-    }
-    Ok(())
-}
-
-/// UDP pong side: echo a command-sized answer to each ping, `total` times.
-pub fn udp_pong(socket: &UdpSocket, total: u64) -> anyhow::Result<()> {
-    socket.set_nonblocking(true)?;
-    let mut buf = [0u8; 2048];
-    let mut answer = [0u8; COMMAND_BYTES];
     let mut answered = 0;
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while answered < total && Instant::now() < deadline {
+    let mut last = Instant::now();
+    while answered < total && last.elapsed() < Duration::from_secs(10) {
         match socket.recv_from(&mut buf) {
             Ok((n, from)) if n >= 8 => {
                 answer[..8].copy_from_slice(&buf[..8]);
                 socket.send_to(&answer, from)?;
                 answered += 1;
+                last = Instant::now();
             }
             Ok(_) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => std::hint::spin_loop(),
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock && !blocking => {
+                std::hint::spin_loop()
+            }
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                break
+            }
             Err(e) => return Err(e.into()),
         }
     }
