@@ -56,7 +56,10 @@ fn reason(status: u32) -> &'static str {
         control_status::UNKNOWN_KIND => "unknown request kind",
         control_status::BAD_DRIVE => "drive must be 0 (slewing) or 1 (derricking)",
         control_status::BAD_VALUE => "a value is not finite or out of range",
-        control_status::SCHEDULE_FULL => "too many requests scheduled",
+        control_status::SCHEDULE_FULL => "too many requests scheduled (cancel some first)",
+        control_status::BEYOND_RUN => "the time is after the end of the run",
+        control_status::BUSY => "too many immediate requests wait for the next period",
+        control_status::UNKNOWN_ID => "no scheduled request has that id",
         _ => "unknown status",
     }
 }
@@ -237,5 +240,18 @@ impl PlantControl {
     /// Clear every injected fault.
     pub fn clear_faults(&self, at: Option<f64>) -> Result<ControlResponse, ControlError> {
         self.send(kind::CLEAR_FAULTS, 0, at, [0.0; 3])
+    }
+}
+
+impl PlantControl {
+    /// Cancel the scheduled request with this id (`request_id` of its response), or every
+    /// scheduled request when `id` is `None`.
+    pub fn cancel(&self, id: Option<u32>) -> Result<ControlResponse, ControlError> {
+        self.send(
+            kind::CANCEL,
+            0,
+            None,
+            [f64::from(id.unwrap_or(0)), 0.0, 0.0],
+        )
     }
 }

@@ -16,7 +16,7 @@
 //!
 //! ```no_run
 //! use crane_controller_sdk::prelude::*;
-//! use crane_controller_sdk::control::grid::{grid_voltage, phase_amplitude};
+//! use crane_controller_sdk::blocks::grid::{grid_voltage, phase_amplitude};
 //!
 //! struct DirectOnLine;
 //!
@@ -41,9 +41,9 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod blocks;
 pub mod clock;
 pub mod connection;
-pub mod control;
 pub mod controller;
 pub mod error;
 pub mod event_wait;

@@ -218,7 +218,7 @@ fn code_layouts() -> Vec<CodeLayout> {
         }),
         layout!(ControlResponse {
             status: u32,
-            _reserved: u32,
+            request_id: u32,
             sim_time_s: f64,
             period_index: u64,
         }),

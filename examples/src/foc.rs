@@ -9,9 +9,9 @@
 //! - Flux loop: PI on ψ̂_r → i_d reference. Speed loop: PI on the filtered encoder speed →
 //!   torque → i_q reference within the current limit.
 
-use crane_controller_sdk::control::pi::Pi;
-use crane_controller_sdk::control::ramp::Ramp;
-use crane_controller_sdk::control::transforms::{inverse_park, park};
+use crane_controller_sdk::blocks::pi::Pi;
+use crane_controller_sdk::blocks::ramp::Ramp;
+use crane_controller_sdk::blocks::transforms::{inverse_park, park};
 use crane_controller_sdk::wire::{DriveCommand, DriveInfo, DriveState};
 
 /// Settings of one vector-controlled drive.
@@ -205,5 +205,60 @@ impl FocDrive {
         let u = inverse_park([ud, uq], theta + 0.5 * w_e * dt);
         self.slip_angle += w_slip * dt;
         DriveCommand::enabled(u[0], u[1])
+    }
+}
+
+/// Vector control of both drives: the controller of `foc-controller`, usable in-process too
+/// (`crane_plant::closed_loop`).
+#[derive(Debug, Clone)]
+pub struct FocController {
+    settings: [FocSettings; 2],
+    targets: [f64; 2],
+    step: Option<(f64, f64)>,
+    drives: Option<[FocDrive; 2]>,
+    /// Peaks and final figures of the run.
+    pub stats: crate::stats::RunStats,
+}
+
+impl FocController {
+    /// A controller with these settings and target speeds [rad/s] for the slewing and the
+    /// derricking drive; `step` = (time [s], speed [rad/s]) steps the derricking target.
+    pub fn new(settings: [FocSettings; 2], targets: [f64; 2], step: Option<(f64, f64)>) -> Self {
+        Self {
+            settings,
+            targets,
+            step,
+            drives: None,
+            stats: crate::stats::RunStats::default(),
+        }
+    }
+}
+
+impl crane_controller_sdk::Controller for FocController {
+    fn init(&mut self, info: &crane_controller_sdk::wire::PlantInfo) {
+        let t = info.control_period_s;
+        self.drives = Some([
+            FocDrive::new(self.settings[0], &info.slewing, t),
+            FocDrive::new(self.settings[1], &info.derricking, t),
+        ]);
+    }
+
+    fn step(
+        &mut self,
+        s: &crane_controller_sdk::wire::PlantState,
+    ) -> crane_controller_sdk::controller::DriveCommands {
+        self.stats.update(s);
+        let [slew, derrick] = self.drives.as_mut().expect("init ran");
+        let derrick_target = match self.step {
+            Some((at, speed)) if s.sim_time_s >= at => {
+                derrick.set_speed_ramp(f64::INFINITY);
+                speed
+            }
+            _ => self.targets[1],
+        };
+        crane_controller_sdk::controller::DriveCommands {
+            slewing: slew.step(&s.slewing, self.targets[0]),
+            derricking: derrick.step(&s.derricking, derrick_target),
+        }
     }
 }

@@ -1,8 +1,8 @@
 //! Scalar V/f control of one drive: a frequency ramp, a voltage proportional to frequency with
 //! low-speed boost, and slip compensation from the encoder speed.
 
-use crane_controller_sdk::control::pi::Pi;
-use crane_controller_sdk::control::ramp::Ramp;
+use crane_controller_sdk::blocks::pi::Pi;
+use crane_controller_sdk::blocks::ramp::Ramp;
 use crane_controller_sdk::wire::{DriveCommand, DriveInfo, DriveState};
 use std::f64::consts::{PI, TAU};
 
@@ -86,5 +86,48 @@ impl VfDrive {
         let cmd = DriveCommand::enabled(u * self.angle.cos(), u * self.angle.sin());
         self.angle = (self.angle + 2.0 * PI * f * self.period_s) % TAU;
         cmd
+    }
+}
+
+/// V/f control of both drives: the controller of `vf-controller`, usable in-process too
+/// (`crane_plant::closed_loop`).
+#[derive(Debug, Clone)]
+pub struct VfController {
+    settings: [VfSettings; 2],
+    drives: Option<[VfDrive; 2]>,
+    /// Peaks and final figures of the run.
+    pub stats: crate::stats::RunStats,
+}
+
+impl VfController {
+    /// A controller with these settings for the slewing and the derricking drive.
+    pub fn new(slewing: VfSettings, derricking: VfSettings) -> Self {
+        Self {
+            settings: [slewing, derricking],
+            drives: None,
+            stats: crate::stats::RunStats::default(),
+        }
+    }
+}
+
+impl crane_controller_sdk::Controller for VfController {
+    fn init(&mut self, info: &crane_controller_sdk::wire::PlantInfo) {
+        let t = info.control_period_s;
+        self.drives = Some([
+            VfDrive::new(self.settings[0], &info.slewing, t),
+            VfDrive::new(self.settings[1], &info.derricking, t),
+        ]);
+    }
+
+    fn step(
+        &mut self,
+        s: &crane_controller_sdk::wire::PlantState,
+    ) -> crane_controller_sdk::controller::DriveCommands {
+        self.stats.update(s);
+        let [slew, derrick] = self.drives.as_mut().expect("init ran");
+        crane_controller_sdk::controller::DriveCommands {
+            slewing: slew.step(&s.slewing),
+            derricking: derrick.step(&s.derricking),
+        }
     }
 }

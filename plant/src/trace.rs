@@ -79,15 +79,14 @@ fn status_code(s: InverterStatus) -> f64 {
 pub fn row(plant: &Plant, sensor_faults: [u32; 2]) -> TraceRow {
     let mut r = [0.0; COLUMNS.len()];
     let c = plant.crane_outputs();
-    let s = crate::report::sample(plant);
     r[0] = plant.time();
     r[1] = plant.step_index() as f64;
     r[2..8].copy_from_slice(&c.q);
     r[8..14].copy_from_slice(&c.v);
     r[14] = c.sway_along_rad;
     r[15] = c.sway_perpendicular_rad;
-    r[16] = s.rope_elongation_m;
-    r[17] = s.tower_twist_rad;
+    r[16] = c.rope_elongation_m;
+    r[17] = c.tower_twist_rad;
     r[18] = c.rope_force_n;
     r[19] = c.tower_torque_nm;
     for (k, d) in DriveId::ALL.into_iter().enumerate() {
@@ -219,13 +218,19 @@ impl TraceRecorder {
         }
     }
 
-    /// Queue a row, waiting for room: for offline runs, where nothing may be lost.
-    pub fn push_blocking(&mut self, row: TraceRow) {
+    /// Queue a row, waiting for room: for offline and lockstep runs, where nothing may be
+    /// lost. Fails once the writer has stopped (a write error).
+    pub fn push_blocking(&mut self, row: TraceRow) -> Result<(), TraceError> {
         if let Some(tx) = &self.tx {
             if tx.send(row).is_err() {
                 self.dropped += 1;
+                return Err(TraceError::Io {
+                    path: self.path.clone(),
+                    source: std::io::Error::other("the trace writer stopped"),
+                });
             }
         }
+        Ok(())
     }
 
     /// Rows dropped so far.

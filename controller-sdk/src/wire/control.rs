@@ -26,6 +26,9 @@ pub mod control_kind {
     pub const CURRENT_OFFSET: u32 = 31;
     /// Clear every injected fault (load mass back to its parameter, wind off, sensors healthy).
     pub const CLEAR_FAULTS: u32 = 40;
+    /// Cancel scheduled requests: `value1` = the `request_id` of one, or 0 for all. Always
+    /// applies at once.
+    pub const CANCEL: u32 = 50;
 }
 
 /// Values of [`ControlRequest::drive`].
@@ -68,8 +71,14 @@ pub mod control_status {
     pub const BAD_DRIVE: u32 = 2;
     /// A value is not finite or out of its range.
     pub const BAD_VALUE: u32 = 3;
-    /// The schedule of future requests is full.
+    /// The schedule of future requests is full (cancel some first).
     pub const SCHEDULE_FULL: u32 = 4;
+    /// The time is after the end of the run (or too far ahead of an endless run).
+    pub const BEYOND_RUN: u32 = 5;
+    /// Too many immediate requests are waiting for the next control period.
+    pub const BUSY: u32 = 6;
+    /// A cancel named an id that is not scheduled.
+    pub const UNKNOWN_ID: u32 = 7;
 }
 
 /// A control request.
@@ -99,8 +108,9 @@ pub struct ControlRequest {
 pub struct ControlResponse {
     /// See [`control_status`].
     pub status: u32,
-    /// Always 0.
-    pub _reserved: u32,
+    /// Id of the scheduled request (1, 2, ...; cancel it with `control_kind::CANCEL`), or 0
+    /// for a request that applies at the next control period.
+    pub request_id: u32,
     /// Simulated time of the plant when it answered [s].
     pub sim_time_s: f64,
     /// Control period of the plant when it answered.

@@ -2,7 +2,7 @@
 //! start through the HIL path.
 
 use clap::Parser;
-use crane_controller_sdk::control::grid::{grid_voltage, phase_amplitude};
+use crane_controller_sdk::blocks::grid::{grid_voltage, phase_amplitude};
 use crane_controller_sdk::prelude::*;
 use crane_examples::stats::RunStats;
 use crane_examples::{run_and_print, CommonArgs};

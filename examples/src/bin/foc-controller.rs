@@ -2,9 +2,7 @@
 //! frame with decoupling, flux and speed loops, from measured currents and the encoder.
 
 use clap::Parser;
-use crane_controller_sdk::prelude::*;
-use crane_examples::foc::{FocDrive, FocSettings};
-use crane_examples::stats::RunStats;
+use crane_examples::foc::{FocController, FocSettings};
 use crane_examples::{exit_code, run_and_print, CommonArgs};
 
 /// Vector control of both drives.
@@ -39,40 +37,6 @@ struct Args {
     step_speed: f64,
 }
 
-struct Foc {
-    settings: [FocSettings; 2],
-    targets: [f64; 2],
-    step: Option<(f64, f64)>,
-    drives: Option<[FocDrive; 2]>,
-    stats: RunStats,
-}
-
-impl Controller for Foc {
-    fn init(&mut self, info: &PlantInfo) {
-        let t = info.control_period_s;
-        self.drives = Some([
-            FocDrive::new(self.settings[0], &info.slewing, t),
-            FocDrive::new(self.settings[1], &info.derricking, t),
-        ]);
-    }
-
-    fn step(&mut self, s: &PlantState) -> DriveCommands {
-        self.stats.update(s);
-        let [slew, derrick] = self.drives.as_mut().expect("init ran");
-        let derrick_target = match self.step {
-            Some((at, speed)) if s.sim_time_s >= at => {
-                derrick.set_speed_ramp(f64::INFINITY);
-                speed
-            }
-            _ => self.targets[1],
-        };
-        DriveCommands {
-            slewing: slew.step(&s.slewing, self.targets[0]),
-            derricking: derrick.step(&s.derricking, derrick_target),
-        }
-    }
-}
-
 fn main() -> std::process::ExitCode {
     exit_code(real_main())
 }
@@ -81,8 +45,8 @@ fn real_main() -> anyhow::Result<()> {
     let a = Args::parse();
     let ramp = |r: f64| if r > 0.0 { r } else { f64::INFINITY };
     let base = FocSettings::default();
-    let mut c = Foc {
-        settings: [
+    let mut c = FocController::new(
+        [
             FocSettings {
                 speed_bandwidth_rad_s: a.slewing_bandwidth,
                 speed_ramp_rad_s2: ramp(a.slewing_ramp),
@@ -94,11 +58,9 @@ fn real_main() -> anyhow::Result<()> {
                 ..base
             },
         ],
-        targets: [a.slewing_speed, a.derricking_speed],
-        step: a.step_at.map(|t| (t, a.step_speed)),
-        drives: None,
-        stats: RunStats::default(),
-    };
+        [a.slewing_speed, a.derricking_speed],
+        a.step_at.map(|t| (t, a.step_speed)),
+    );
     run_and_print(&mut c, &a.common, |c| c.stats.json(""))?;
     Ok(())
 }

@@ -2,9 +2,7 @@
 //! compensation. The soft start the paper calls for as its next step.
 
 use clap::Parser;
-use crane_controller_sdk::prelude::*;
-use crane_examples::stats::RunStats;
-use crane_examples::vf::{VfDrive, VfSettings};
+use crane_examples::vf::{VfController, VfSettings};
 use crane_examples::{exit_code, run_and_print, CommonArgs};
 
 /// V/f control of both drives.
@@ -29,31 +27,6 @@ struct Args {
     boost: f64,
 }
 
-struct Vf {
-    settings: [VfSettings; 2],
-    drives: Option<[VfDrive; 2]>,
-    stats: RunStats,
-}
-
-impl Controller for Vf {
-    fn init(&mut self, info: &PlantInfo) {
-        let t = info.control_period_s;
-        self.drives = Some([
-            VfDrive::new(self.settings[0], &info.slewing, t),
-            VfDrive::new(self.settings[1], &info.derricking, t),
-        ]);
-    }
-
-    fn step(&mut self, s: &PlantState) -> DriveCommands {
-        self.stats.update(s);
-        let [slew, derrick] = self.drives.as_mut().expect("init ran");
-        DriveCommands {
-            slewing: slew.step(&s.slewing),
-            derricking: derrick.step(&s.derricking),
-        }
-    }
-}
-
 fn main() -> std::process::ExitCode {
     exit_code(real_main())
 }
@@ -64,22 +37,18 @@ fn real_main() -> anyhow::Result<()> {
         boost_v: a.boost,
         ..VfSettings::default()
     };
-    let mut c = Vf {
-        settings: [
-            VfSettings {
-                target_speed_rad_s: a.slewing_speed,
-                ramp_time_s: a.slewing_ramp,
-                ..base
-            },
-            VfSettings {
-                target_speed_rad_s: a.derricking_speed,
-                ramp_time_s: a.derricking_ramp,
-                ..base
-            },
-        ],
-        drives: None,
-        stats: RunStats::default(),
-    };
+    let mut c = VfController::new(
+        VfSettings {
+            target_speed_rad_s: a.slewing_speed,
+            ramp_time_s: a.slewing_ramp,
+            ..base
+        },
+        VfSettings {
+            target_speed_rad_s: a.derricking_speed,
+            ramp_time_s: a.derricking_ramp,
+            ..base
+        },
+    );
     run_and_print(&mut c, &a.common, |c| c.stats.json(""))?;
     Ok(())
 }

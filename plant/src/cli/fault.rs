@@ -108,6 +108,15 @@ enum What {
     },
     /// Clear every injected fault.
     Clear,
+    /// Cancel a scheduled request (the id `fault ... --at` printed), or all with `--all`.
+    Cancel {
+        /// Id of the scheduled request.
+        #[arg(required_unless_present = "all", conflicts_with = "all")]
+        id: Option<u32>,
+        /// Cancel every scheduled request.
+        #[arg(long)]
+        all: bool,
+    },
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
@@ -139,10 +148,19 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             phase_b,
         } => c.current_offset(drive.id(), at, phase_a, phase_b)?,
         What::Clear => c.clear_faults(at)?,
+        What::Cancel { id, all: _ } => c.cancel(id)?,
     };
-    println!(
-        "accepted by instance {:?} at simulated time {:.4} s (period {})",
-        a.instance, r.sim_time_s, r.period_index
-    );
+    if r.request_id == 0 {
+        println!(
+            "accepted by instance {:?} at simulated time {:.4} s (period {})",
+            a.instance, r.sim_time_s, r.period_index
+        );
+    } else {
+        println!(
+            "scheduled on instance {:?} as request {} (now at simulated time {:.4} s, period {}); \
+             `crane-plant fault cancel {}` cancels it",
+            a.instance, r.request_id, r.sim_time_s, r.period_index, r.request_id
+        );
+    }
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! `crane-plant replay`: re-run a recorded server run without its controller.
 
-use crane_plant::offline::replay;
+use crane_plant::offline::{replay, ReplayError};
 use crane_plant::report::format_table;
 use std::path::PathBuf;
 
@@ -28,7 +28,26 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .filter(|e| matches!(e, Entry::Control { .. }))
         .count();
     let periods = rec.entries.len() - controls;
-    let r = replay(&rec, a.out.trace.as_deref(), every)?;
+    let r = match replay(&rec, a.out.trace.as_deref(), every) {
+        Ok(r) => r,
+        Err(ReplayError::Stopped {
+            index,
+            source,
+            partial,
+        }) => {
+            a.out.write_report(&partial.report)?;
+            return Err(anyhow::Error::new(source).context(format!(
+                "the replay stopped at record entry {index} (t = {:.4} s){}",
+                partial.report.duration_s,
+                if a.out.report_json.is_some() {
+                    "; report of what ran written"
+                } else {
+                    ""
+                }
+            )));
+        }
+        Err(e) => return Err(e.into()),
+    };
     println!(
         "replayed {} periods ({} with a command, {} control requests) = {:.3} s simulated in {:.3} s wall",
         periods,

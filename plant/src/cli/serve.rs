@@ -1,6 +1,6 @@
 //! `crane-plant serve`: the HIL server.
 
-use crane_plant::server::{serve, ClockKind, ServeOptions, WaitKind};
+use crane_plant::server::{serve, ClockKind, MissedPeriods, ServeError, ServeOptions, WaitKind};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -24,9 +24,18 @@ pub struct Args {
     /// TOML parameter file laid over the defaults.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// A drive trips when it had no valid command for this long [ms].
+    /// A drive trips when it had no valid command for this long [ms of simulated time; in
+    /// realtime that is wall time]. In lockstep a dead controller is detected by liveness.
     #[arg(long, default_value_t = 100.0)]
     command_timeout_ms: f64,
+    /// Lockstep: also trip the drives when a live controller takes longer than this wall time
+    /// to answer one state [ms] (default: never; a slow controller never changes the run).
+    #[arg(long)]
+    stall_timeout_ms: Option<f64>,
+    /// Realtime: after a stall of the plant, skip the whole periods it missed (counted) or
+    /// catch them up back to back.
+    #[arg(long, value_enum, default_value_t = MissedPeriods::Skip)]
+    missed_periods: MissedPeriods,
     /// Realtime: part of the control period the plant waits for its command (0..0.95).
     #[arg(long, default_value_t = 0.5)]
     command_window: f64,
@@ -47,6 +56,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "--command-timeout-ms {} is invalid: expected a time from 1 ms to 1e9 ms",
         a.command_timeout_ms
     );
+    if let Some(ms) = a.stall_timeout_ms {
+        anyhow::ensure!(
+            a.clock == ClockKind::Lockstep,
+            "--stall-timeout-ms applies to --clock lockstep only (realtime trips on \
+             --command-timeout-ms)"
+        );
+        anyhow::ensure!(
+            ms.is_finite() && (1.0..=1e9).contains(&ms),
+            "--stall-timeout-ms {ms} is invalid: expected a time from 1 ms to 1e9 ms"
+        );
+    }
     anyhow::ensure!(
         (0.0..=0.95).contains(&a.command_window),
         "--command-window {} is invalid: expected a fraction in 0..0.95",
@@ -62,7 +82,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     opts.wait = a.wait;
     opts.duration_s = a.duration;
     opts.command_timeout = Duration::from_secs_f64(a.command_timeout_ms / 1000.0);
+    opts.stall_timeout = a
+        .stall_timeout_ms
+        .map(|ms| Duration::from_secs_f64(ms / 1000.0));
     opts.realtime.command_window = a.command_window;
+    opts.realtime.missed = a.missed_periods;
     opts.trace = a.out.trace.clone();
     opts.record = a.record.clone();
     opts.trace_every = a.out.trace_every(params.simulation.dt_s)?;
@@ -77,12 +101,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))?;
     let instance = a.instance.clone();
-    let report = serve(&params, &opts, stop, || {
+    let served = serve(&params, &opts, stop, || {
         eprintln!(
             "crane-plant: serving instance {instance:?} ({:?}, wait {:?}); Ctrl-C stops",
             opts.clock, opts.wait
         );
-    })?;
+    });
+    let (report, stopped) = match served {
+        Ok(r) => (r, None),
+        Err(ServeError::Stopped { source, report }) => (*report, Some(source)),
+        Err(e) => return Err(e.into()),
+    };
     let r = &report.run;
     println!(
         "served {:.3} s simulated in {} steps, wall {:.3} s",
@@ -107,9 +136,27 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             l.p50_ns, l.p99_ns, l.p999_ns, l.max_ns
         );
     }
+    if c.skipped_periods > 0 {
+        println!(
+            "skipped {} whole control periods after stalls of the plant",
+            c.skipped_periods
+        );
+    }
     print!("{}", crane_plant::report::format_table(&r.characteristics));
     if let Some(p) = a.out.write_report(&report)? {
         println!("report: {}", p.display());
+    }
+    if let Some(cause) = stopped {
+        return Err(anyhow::Error::new(cause).context(format!(
+            "the run stopped at t = {:.4} s before its end (final state published, report written)",
+            r.duration_s
+        )));
+    }
+    if let Some((rows, dropped)) = report.trace_rows.filter(|(_, d)| *d > 0) {
+        eprintln!(
+            "crane-plant: WARNING: the trace lost {dropped} rows ({rows} written): the writer \
+             could not keep up with the real-time loop; lower --trace-rate"
+        );
     }
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! `crane-plant simulate`: the paper's scenario offline.
 
-use crane_plant::offline::{simulate, OfflineOptions};
+use crane_plant::offline::{simulate, ClosedLoopError, OfflineOptions, OfflineResult};
 use crane_plant::report::format_table;
 use std::path::PathBuf;
 
@@ -61,7 +61,24 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         if let Some(b) = bar {
             b.finish_and_clear();
         }
-        r?
+        match r {
+            Ok(r) => r,
+            Err(ClosedLoopError::Stopped { source, partial }) => {
+                // What ran is reported before the error, so nothing computed is lost.
+                let partial = OfflineResult::from(*partial);
+                a.out.write_report(&partial.report)?;
+                return Err(anyhow::Error::new(source).context(format!(
+                    "the run stopped at t = {:.4} s before its end{}",
+                    partial.report.duration_s,
+                    if a.out.report_json.is_some() {
+                        " (report written)"
+                    } else {
+                        ""
+                    }
+                )));
+            }
+            Err(e) => return Err(e.into()),
+        }
     };
     let r = &result.report;
     println!(

@@ -42,6 +42,10 @@ pub struct CraneOutputs {
     pub rope_force_n: f64,
     /// Elastic-viscous tower (slewing drive) torque C1(α−φ) + b1(α̇−φ̇) [N·m].
     pub tower_torque_nm: f64,
+    /// Rope elongation rβ − z [m].
+    pub rope_elongation_m: f64,
+    /// Tower twist (slewing drive torsion) α − φ [rad].
+    pub tower_twist_rad: f64,
 }
 
 /// Energy bookkeeping since the initial state [J].
@@ -106,6 +110,8 @@ impl Plant {
             sway_total_rad: sway_total(&q, mech.h),
             rope_force_n: mech.rope_force(&q, &v),
             tower_torque_nm: mech.tower_torque(&q, &v),
+            rope_elongation_m: self.params().crane.drum_radius_m * y[idx::BETA] - y[idx::Z],
+            tower_twist_rad: y[idx::ALPHA] - y[idx::PHI],
         }
     }
 

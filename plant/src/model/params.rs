@@ -48,6 +48,11 @@ impl SimulationParams {
     pub fn steps_per_period(&self) -> u32 {
         (self.control_period_s / self.dt_s).round() as u32
     }
+
+    /// Plant steps in a duration [s] (rounded to the nearest step).
+    pub fn steps_for(&self, duration_s: f64) -> u64 {
+        (duration_s / self.dt_s).round() as u64
+    }
 }
 
 /// Crane mechanics (paper, "Dynamical analysis"; derricking ratio named u3, η3 here).
@@ -255,12 +260,23 @@ impl Default for GridParams {
 impl GridParams {
     /// Phase voltage amplitude U_m [V].
     pub fn amplitude(&self) -> f64 {
-        crane_controller_sdk::control::grid::phase_amplitude(self.line_voltage_v)
+        // √(2/3)·U_LL: the same f64 expression as the SDK's `blocks::grid::phase_amplitude`.
+        self.line_voltage_v * (2.0f64 / 3.0).sqrt()
     }
 
     /// Angular frequency ω1 [rad/s].
     pub fn omega(&self) -> f64 {
         2.0 * std::f64::consts::PI * self.frequency_hz
+    }
+}
+
+impl PlantParams {
+    /// The parameters of one drive.
+    pub fn drive(&self, d: super::state::DriveId) -> &DriveParams {
+        match d {
+            super::state::DriveId::Slewing => &self.slewing_drive,
+            super::state::DriveId::Derricking => &self.derricking_drive,
+        }
     }
 }
 

@@ -5,7 +5,6 @@ pub mod from_trace;
 
 pub use characteristics::{Characteristics, CharacteristicsAccumulator, Sample};
 
-use crate::model::state::idx;
 use crate::model::{DriveId, EnergyBalance, Plant};
 use serde::{Deserialize, Serialize};
 
@@ -69,16 +68,14 @@ impl RunReport {
 
 /// The Table 1 sample of the plant's current state.
 pub fn sample(plant: &Plant) -> Sample {
-    let y = plant.state();
     let crane = plant.crane_outputs();
     let slew = plant.drive_outputs(DriveId::Slewing);
     let derrick = plant.drive_outputs(DriveId::Derricking);
-    let r = plant.params().crane.drum_radius_m;
     Sample {
         sway_along_rad: crane.sway_along_rad,
         sway_perpendicular_rad: crane.sway_perpendicular_rad,
-        rope_elongation_m: r * y[idx::BETA] - y[idx::Z],
-        tower_twist_rad: y[idx::ALPHA] - y[idx::PHI],
+        rope_elongation_m: crane.rope_elongation_m,
+        tower_twist_rad: crane.tower_twist_rad,
         derrick_torque_nm: derrick.torque_nm,
         slew_torque_nm: slew.torque_nm,
         rope_force_n: crane.rope_force_n,

@@ -1,115 +1,139 @@
-//! Lockstep: publish the state of period k, wait for the command answering k, apply it, advance.
-//! Deterministic: the trajectory depends only on the commands, never on timing.
+//! Lockstep: publish the state of period k, wait for the command answering k, close k.
+//! Deterministic: how long a live controller takes never changes the trajectory. A dead
+//! controller is told by liveness (its node died or its command port closed), not by wall
+//! time; a wall-clock stall limit applies only when asked for (`serve --stall-timeout-ms`).
 
-use super::session::Session;
-use super::ServeError;
+use super::link::{Link, LoopError};
 use super::WaitKind;
+use crate::rt::monotonic_ns;
+use crate::runtime::{Liveness, Offer};
+use hdrhistogram::Histogram;
 use std::time::Duration;
 
 /// How often the waiting plant refreshes connections (late subscribers get the current state)
-/// and cleans dead nodes (so a restarted controller can take over) [ns].
+/// and answers control requests [ns].
 const HOUSEKEEPING_NS: u64 = 5_000_000;
+
+/// A wait longer than this looks at the controller's liveness (listing nodes costs tens of
+/// µs, so a controller answering in time never pays for it) [ns].
+const LIVENESS_AFTER_NS: u64 = 5_000_000;
 
 /// Round trips of the first periods (connection set-up, cold caches) are not recorded.
 pub const ROUND_TRIP_WARMUP: u64 = 1000;
 
-/// Run until stopped. Before the first command the plant waits indefinitely at period 0. When
-/// commands stop for the command timeout, the drives trip and the plant, orphaned, runs on at
+/// Options of the lockstep loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LockstepOptions {
+    /// How to wait for commands.
+    pub wait: WaitKind,
+    /// Also trip when a live controller takes longer than this to answer one state [wall
+    /// time]; `None` (the default) never does.
+    pub stall_timeout: Option<Duration>,
+}
+
+/// Run until stopped. Before the first command the plant waits indefinitely at period 0.
+/// When the controller is lost, the drives trip and the plant, orphaned, runs on at
 /// real-time pace (one period per control period of wall time) until a controller answers
-/// again; then lockstep resumes.
-pub fn run(s: &mut Session, wait: WaitKind) -> Result<(), ServeError> {
-    let period_ns = (s.plant.params().simulation.control_period_s * 1e9).round() as u64;
+/// again; then lockstep resumes. `round_trip` gets publish → command receipt [ns].
+pub fn run(
+    l: &mut Link,
+    o: &LockstepOptions,
+    round_trip: &mut Histogram<u64>,
+) -> Result<(), LoopError> {
+    let period_ns = (l.rt.plant().params().simulation.control_period_s * 1e9).round() as u64;
+    let stall_ns = o.stall_timeout.map(crate::rt::ns);
     let mut orphan_deadline: Option<u64> = None;
-    let mut housekeeping_at = s.now();
-    while !s.should_stop() {
-        s.poll_control()?;
-        s.apply_due_controls(s.now())?;
-        if s.paused() {
+    let mut housekeeping_at = monotonic_ns();
+    while !l.should_stop() {
+        l.begin_period()?;
+        if l.rt.paused() {
             // Hold the period; tell observers every 10 ms; answer control requests. A pause
-            // ends any orphaned pacing: after it, the controller gets a full timeout again.
+            // ends any orphaned pacing.
             orphan_deadline = None;
-            s.publish_paused()?;
-            let until = s.now() + 10_000_000;
-            while s.now() < until && !s.interrupted() {
-                s.poll_control()?;
-                s.apply_due_controls(s.now())?;
-                if !s.paused() {
-                    break;
-                }
-                std::thread::sleep(Duration::from_micros(200));
-            }
-            while s.ports.next_command()?.is_some() {
-                s.counters.commands_received += 1;
-                s.counters.stale_commands += 1; // answers to paused states
-            }
+            hold_paused(l)?;
             continue;
         }
-        let state = s.publish_state()?;
-        let k = state.period_index;
+        let state = l.publish_state()?;
         let published_at = state.publish_monotonic_ns;
-        let give_up_at = match orphan_deadline {
-            Some(d) => d,
-            None => published_at.saturating_add(s.timeout_ns()),
-        };
+        let mut liveness = Liveness::Alive;
         let mut spins: u32 = 0;
-        let got = loop {
-            let polled = s.ports.next_command()?;
-            if let Some(cmd) = polled {
-                s.counters.commands_received += 1;
-                if cmd.answers_period == k {
-                    break Some(cmd);
-                }
-                s.counters.stale_commands += 1;
+        loop {
+            let polled = l.receive()?;
+            if polled == Some(Offer::OnTime) {
+                break;
             }
             // The checks below run on empty polls and on stale ones alike, so that a controller
-            // flooding wrong answers cannot starve the timeout and the stop flag.
+            // flooding wrong answers cannot starve them.
             spins = spins.wrapping_add(1);
-            if (wait == WaitKind::Event && polled.is_none()) || spins % 256 == 1 {
-                let now = s.now();
-                if s.interrupted() {
+            if (o.wait == WaitKind::Event && polled.is_none()) || spins % 256 == 1 {
+                let now = monotonic_ns();
+                if l.interrupted() {
                     return Ok(());
                 }
                 if now >= housekeeping_at {
-                    s.ports.refresh_connections();
-                    s.poll_control()?;
-                    // Listing nodes costs tens of µs: only while no controller answers.
-                    if orphan_deadline.is_some() || now - published_at > HOUSEKEEPING_NS {
-                        s.ports.clean_dead_nodes();
-                    }
                     housekeeping_at = now + HOUSEKEEPING_NS;
+                    l.ports.refresh_connections();
+                    l.serve_control()?;
+                    let waited = now - published_at;
+                    if orphan_deadline.is_some() {
+                        // Free a dead successor's port, so the next one can connect.
+                        l.ports.clean_dead_nodes();
+                    } else if l.rt.controller_seen()
+                        && waited > LIVENESS_AFTER_NS
+                        && !l.ports.controller_connected()
+                    {
+                        liveness = Liveness::Lost;
+                        break;
+                    }
                 }
-                if s.controller_seen() && now >= give_up_at {
-                    break None;
+                let stalled = stall_ns.is_some_and(|s| now.saturating_sub(published_at) > s);
+                if orphan_deadline.is_none() && l.rt.controller_seen() && stalled {
+                    liveness = Liveness::Lost;
+                    break;
+                }
+                if orphan_deadline.is_some_and(|d| now >= d) {
+                    liveness = Liveness::Lost;
+                    break;
                 }
             }
             if polled.is_some() {
                 continue;
             }
-            match (wait, orphan_deadline) {
+            match (o.wait, orphan_deadline) {
                 (WaitKind::Spin, _) | (WaitKind::Event, Some(_)) => std::hint::spin_loop(),
-                (WaitKind::Event, None) => s.ports.wait_command_event(Duration::from_millis(1))?,
-            }
-        };
-        let now = s.now();
-        match got {
-            Some(cmd) => {
-                s.counters.commands_on_time += 1;
-                if k >= ROUND_TRIP_WARMUP {
-                    let _ = s
-                        .round_trip_ns
-                        .record(now.saturating_sub(published_at).max(1));
-                }
-                s.apply(&cmd, now);
-                orphan_deadline = None;
-            }
-            None => {
-                s.counters.missing_commands += 1;
-                orphan_deadline = Some(give_up_at.max(now.saturating_sub(period_ns)) + period_ns);
+                (WaitKind::Event, None) => l.ports.wait_command_event(Duration::from_millis(1))?,
             }
         }
-        let trips = s.check_timeouts(now);
-        s.record(got.as_ref(), trips)?;
-        s.advance_period()?;
+        let now = monotonic_ns();
+        if l.rt.has_on_time() {
+            if state.period_index >= ROUND_TRIP_WARMUP {
+                let _ = round_trip.record(now.saturating_sub(published_at).max(1));
+            }
+            orphan_deadline = None;
+        } else {
+            // Orphaned: one period per control period of wall time, without catching up.
+            let base = orphan_deadline
+                .unwrap_or(now)
+                .max(now.saturating_sub(period_ns));
+            orphan_deadline = Some(base + period_ns);
+        }
+        l.close_period(liveness)?;
+    }
+    Ok(())
+}
+
+/// While paused: publish the held state, answer control requests for 10 ms (or until resumed
+/// or interrupted), count the commands that came as stale.
+fn hold_paused(l: &mut Link) -> Result<(), LoopError> {
+    l.publish_paused()?;
+    let until = monotonic_ns() + 10_000_000;
+    while monotonic_ns() < until && !l.interrupted() {
+        l.drain()?;
+        l.begin_period()?;
+        if !l.rt.paused() {
+            break;
+        }
+        std::thread::sleep(Duration::from_micros(200));
     }
     Ok(())
 }

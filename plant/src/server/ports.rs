@@ -62,6 +62,8 @@ pub struct PlantPorts {
     state: Publisher<Ipc, PlantState, ()>,
     state_event: Notifier<Ipc>,
     command: Subscriber<Ipc, ControllerCommand, ()>,
+    command_service:
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, ControllerCommand, ()>,
     command_event: Listener<Ipc>,
     info: Publisher<Ipc, PlantInfo, ()>,
     control: Server<Ipc, ControlRequest, (), ControlResponse, ()>,
@@ -141,7 +143,7 @@ impl PlantPorts {
             .notifier_builder()
             .create()
             .map_err(|e| transport("creating the state notifier", &e))?;
-        let command = node
+        let command_service = node
             .service_builder(&name(service_name::COMMAND))
             .publish_subscribe::<ControllerCommand>()
             .max_publishers(qos::COMMAND_MAX_PUBLISHERS)
@@ -150,7 +152,8 @@ impl PlantPorts {
             .subscriber_max_buffer_size(qos::COMMAND_BUFFER)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| incompatible(&e))?
+            .map_err(|e| incompatible(&e))?;
+        let command = command_service
             .subscriber_builder()
             .create()
             .map_err(|e| transport("creating the command subscriber", &e))?;
@@ -193,6 +196,7 @@ impl PlantPorts {
             state,
             state_event,
             command,
+            command_service,
             command_event,
             info: info_pub,
             control,
@@ -285,6 +289,14 @@ impl PlantPorts {
     pub fn refresh_connections(&self) {
         let _ = self.state.update_connections();
         let _ = self.info.update_connections();
+    }
+
+    /// Whether a controller holds the command port: dead nodes' resources are removed first,
+    /// so a killed controller reads as gone. Costs tens of µs (it lists the nodes).
+    pub fn controller_connected(&self) -> bool {
+        use iceoryx2::service::port_factory::PortFactory as _;
+        self.clean_dead_nodes();
+        self.command_service.dynamic_config().number_of_publishers() > 0
     }
 
     /// Remove resources of dead nodes (a killed controller) so a new one can connect.

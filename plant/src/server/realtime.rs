@@ -1,14 +1,27 @@
 //! Real time: period k starts at the absolute deadline t0 + k·T (CLOCK_MONOTONIC). The plant
-//! publishes state k, waits for the command answering k until the command window closes, applies
-//! the newest valid command (late or missing ones counted), advances one period and sleeps to
-//! the next deadline. No WaitSet intervals or relative sleeps: no drift, no coalescing.
+//! publishes state k, waits for the command answering k until the command window closes, and
+//! closes the period with the newest command the core took (on time, or late by one period);
+//! the core's watchdog counts periods. No WaitSet intervals or relative sleeps: no drift, no
+//! coalescing. After a stall of the plant itself (SIGSTOP, a VM pause) whole missed periods
+//! are skipped and counted (the default) or caught up as fast as the machine allows.
 
-use super::session::Session;
-use super::ServeError;
+use super::link::{Link, LoopError};
 use super::WaitKind;
-use crate::rt::wait_until_ns;
+use crate::rt::{monotonic_ns, wait_until_ns};
+use crate::runtime::{Liveness, Offer};
 use hdrhistogram::Histogram;
 use std::time::Duration;
+
+/// What to do with control periods the plant missed entirely (it was not scheduled).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MissedPeriods {
+    /// Skip them and count them: simulated time falls behind wall time by the stall.
+    #[default]
+    Skip,
+    /// Run them back to back until the plant is on time again (open loop for the controller).
+    CatchUp,
+}
 
 /// Real-time options.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -17,6 +30,8 @@ pub struct RealtimeOptions {
     pub command_window: f64,
     /// Busy-wait this long before each deadline [ns] (sleep before that).
     pub spin_ns: u64,
+    /// Policy for missed periods.
+    pub missed: MissedPeriods,
 }
 
 impl Default for RealtimeOptions {
@@ -26,6 +41,7 @@ impl Default for RealtimeOptions {
         Self {
             command_window: 0.5,
             spin_ns: 1_000_000,
+            missed: MissedPeriods::Skip,
         }
     }
 }
@@ -36,112 +52,73 @@ pub struct RealtimeStats {
     pub wakeup_latency_ns: Histogram<u64>,
     /// Periods run.
     pub periods: u64,
+    /// Whole periods skipped after stalls.
+    pub skipped_periods: u64,
 }
 
 /// Run until stopped.
-pub fn run(
-    s: &mut Session,
-    wait: WaitKind,
-    o: &RealtimeOptions,
-) -> Result<RealtimeStats, ServeError> {
-    let period_ns = (s.plant.params().simulation.control_period_s * 1e9).round() as u64;
+pub fn run(l: &mut Link, wait: WaitKind, o: &RealtimeOptions) -> Result<RealtimeStats, LoopError> {
+    let period_ns = (l.rt.plant().params().simulation.control_period_s * 1e9).round() as u64;
     let window_ns = (o.command_window.clamp(0.0, 0.95) * period_ns as f64) as u64;
     let mut stats = RealtimeStats {
         wakeup_latency_ns: Histogram::new_with_bounds(1, 10_000_000_000, 3)
             .expect("valid histogram bounds"),
         periods: 0,
+        skipped_periods: 0,
     };
-    let t0 = s.now() + 1_000_000;
+    let t0 = monotonic_ns() + 1_000_000;
     let mut k: u64 = 0;
-    let mut newest: Option<crane_controller_sdk::wire::ControllerCommand> = None;
-    while !s.should_stop() {
-        let deadline = t0 + k * period_ns;
+    while !l.should_stop() {
+        let mut deadline = t0 + k * period_ns;
         let woke = wait_until_ns(deadline, o.spin_ns);
         let latency = woke - deadline;
         let _ = stats.wakeup_latency_ns.record(latency.max(1));
-        s.counters.last_wakeup_latency_ns = latency;
-        s.counters.max_wakeup_latency_ns = s.counters.max_wakeup_latency_ns.max(latency);
-        s.poll_control()?;
-        s.apply_due_controls(s.now())?;
-        if s.paused() {
+        let c = l.rt.counters_mut();
+        c.last_wakeup_latency_ns = latency;
+        c.max_wakeup_latency_ns = c.max_wakeup_latency_ns.max(latency);
+        let missed = latency / period_ns;
+        if missed > 0 && o.missed == MissedPeriods::Skip {
+            k += missed;
+            stats.skipped_periods += missed;
+            deadline = t0 + k * period_ns;
+        }
+        l.begin_period()?;
+        if l.rt.paused() {
             // Keep the pace, hold the simulation: the deadlines go on, the plant does not.
-            s.publish_paused()?;
-            while s.ports.next_command()?.is_some() {
-                s.counters.commands_received += 1;
-                s.counters.stale_commands += 1;
-            }
+            l.publish_paused()?;
+            l.drain()?;
             k += 1;
             continue;
         }
-        let state = s.publish_state()?;
-        let want = state.period_index;
+        l.publish_state()?;
         let close = deadline + window_ns;
-        let mut on_time = false;
         loop {
             // At most 64 commands per look at the clock: a flooding controller cannot hold the
             // period open past its window.
             let mut drained = 0;
             while drained < 64 {
-                let Some(cmd) = s.ports.next_command()? else {
-                    break;
-                };
-                drained += 1;
-                s.counters.commands_received += 1;
-                if cmd.answers_period > want {
-                    s.counters.stale_commands += 1; // answers a future period: impossible, drop
-                    continue;
-                }
-                if newest.is_none_or(|n| cmd.answers_period >= n.answers_period) {
-                    if newest.is_some() {
-                        s.counters.stale_commands += 1; // superseded before it was applied
-                    }
-                    on_time = cmd.answers_period == want;
-                    newest = Some(cmd);
-                } else {
-                    s.counters.stale_commands += 1;
+                match l.receive()? {
+                    None => break,
+                    Some(Offer::OnTime | Offer::Late | Offer::Stale) => drained += 1,
                 }
             }
-            if on_time || s.now() >= close {
+            if l.rt.has_on_time() || monotonic_ns() >= close {
                 break;
             }
             match wait {
                 WaitKind::Spin => std::hint::spin_loop(),
                 WaitKind::Event => {
-                    let left = close.saturating_sub(s.now());
-                    s.ports.wait_command_event(Duration::from_nanos(left))?;
+                    let left = close.saturating_sub(monotonic_ns());
+                    l.ports.wait_command_event(Duration::from_nanos(left))?;
                 }
             }
         }
-        let now = s.now();
-        let applied = newest.take();
-        match applied {
-            Some(cmd) if cmd.answers_period == want => {
-                s.counters.commands_on_time += 1;
-                s.apply(&cmd, now);
-            }
-            Some(cmd) => {
-                s.counters.late_commands += 1;
-                s.counters.missing_commands += 1;
-                s.apply(&cmd, now);
-            }
-            None => {
-                if s.controller_seen() {
-                    s.counters.missing_commands += 1;
-                }
-            }
-        }
-        let trips = s.check_timeouts(now);
-        if trips.contains(&true) {
-            // The controller is gone: free its port for a successor (off the normal path).
-            s.ports.clean_dead_nodes();
-        }
-        s.record(applied.as_ref(), trips)?;
-        s.advance_period()?;
+        l.close_period(Liveness::Alive)?;
         if k % 50 == 0 {
-            s.ports.refresh_connections();
+            l.ports.refresh_connections();
         }
-        if s.now() > deadline + period_ns {
-            s.counters.deadline_overruns += 1;
+        if monotonic_ns() > deadline + period_ns {
+            l.rt.counters_mut().deadline_overruns += 1;
         }
         k += 1;
         stats.periods += 1;

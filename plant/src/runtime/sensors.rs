@@ -5,11 +5,9 @@ use super::wire_map::{fault_code, status_code};
 use crate::model::params::{DriveParams, PlantParams};
 use crate::model::sensors::{phase_currents, Encoder};
 use crate::model::{DriveId, Plant};
-use crane_controller_sdk::control::transforms::clarke;
-use crane_controller_sdk::wire::control::{control_kind, crane_injected, injected};
-use crane_controller_sdk::wire::{
-    self, ControlRequest, CraneState, DriveState, PlantState, TimingCounters,
-};
+use crane_controller_sdk::blocks::transforms::clarke;
+use crane_controller_sdk::wire::control::{crane_injected, injected};
+use crane_controller_sdk::wire::{self, CraneState, DriveState, PlantState, TimingCounters};
 
 /// Encoder health.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -45,24 +43,6 @@ impl SensorFaults {
             bits |= injected::CURRENT_OFFSET;
         }
         bits
-    }
-}
-
-/// What a (validated) control request does to the sensor faults of both drives: encoder,
-/// current offset, and clear/reset (healthy again). Other kinds leave them alone.
-pub fn apply_sensor_request(faults: &mut [SensorFaults; 2], r: &ControlRequest) {
-    let d = crate::control::drive_of(r).index();
-    match r.kind {
-        control_kind::ENCODER => {
-            faults[d].encoder = match r.value1 as u32 {
-                1 => EncoderHealth::Frozen,
-                2 => EncoderHealth::Noisy(r.value2),
-                _ => EncoderHealth::Ok,
-            }
-        }
-        control_kind::CURRENT_OFFSET => faults[d].current_offset = [r.value1, r.value2],
-        control_kind::CLEAR_FAULTS | control_kind::RESET => *faults = Default::default(),
-        _ => {}
     }
 }
 
@@ -114,6 +94,21 @@ impl Sensors {
     /// The injected sensor-fault bits of both drives.
     pub fn fault_bits(&self) -> [u32; 2] {
         [self.faults[0].bits(), self.faults[1].bits()]
+    }
+
+    /// Set the encoder health of a drive.
+    pub fn set_encoder(&mut self, d: DriveId, health: EncoderHealth) {
+        self.faults[d.index()].encoder = health;
+    }
+
+    /// Set the current-sensor offsets of a drive (phases a and b) [A].
+    pub fn set_current_offset(&mut self, d: DriveId, amps: [f64; 2]) {
+        self.faults[d.index()].current_offset = amps;
+    }
+
+    /// Every sensor healthy again (the readings' history is kept).
+    pub fn clear_faults(&mut self) {
+        self.faults = [SensorFaults::default(); 2];
     }
 
     /// Healthy again, history forgotten (plant reset).

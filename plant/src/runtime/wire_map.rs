@@ -1,9 +1,13 @@
 //! Conversions between the model and the wire contract: the only place where both meet.
 
+use super::requests::{CancelTarget, Request};
+use super::sensors::EncoderHealth;
 use crate::model::params::{DriveParams, PlantParams};
-use crate::model::{Fault, InverterStatus, VoltageCommand};
+use crate::model::{DriveId, Fault, InverterStatus, VoltageCommand};
+use crane_controller_sdk::wire::control::control_kind as kind;
 use crane_controller_sdk::wire::controller_to_plant::drive_flags;
 use crane_controller_sdk::wire::plant_to_controller::{fault, status};
+use crane_controller_sdk::wire::ControlRequest;
 use crane_controller_sdk::wire::{self, CraneInfo, DriveCommand, DriveInfo, PlantInfo};
 
 /// Wire status code of an inverter status.
@@ -107,5 +111,91 @@ pub fn plant_info(p: &PlantParams, clock_mode: u32, wait_mode: u32, timeout_s: f
         },
         slewing_command_delay_periods: u32::from(s.inverter.one_period_delay),
         derricking_command_delay_periods: u32::from(d.inverter.one_period_delay),
+    }
+}
+
+/// A decoded request as the wire (and the record) carries it, due now. The inverse of
+/// [`Request::decode`].
+pub fn request_to_wire(r: &Request) -> ControlRequest {
+    let drive_id = |d: DriveId| d.index() as u32;
+    let (k, drive, v) = match *r {
+        Request::Pause => (kind::PAUSE, 0, [0.0; 3]),
+        Request::Resume => (kind::RESUME, 0, [0.0; 3]),
+        Request::Reset => (kind::RESET, 0, [0.0; 3]),
+        Request::LoadMass(kg) => (kind::LOAD_MASS, 0, [kg, 0.0, 0.0]),
+        Request::Wind(w) => (
+            kind::WIND,
+            0,
+            [
+                w.slewing_torque_nm,
+                w.load_radial_force_n,
+                w.load_tangential_force_n,
+            ],
+        ),
+        Request::PhaseLoss(d, open) => (
+            kind::PHASE_LOSS,
+            drive_id(d),
+            [f64::from(u8::from(open)), 0.0, 0.0],
+        ),
+        Request::DcLink(d, volts) => (kind::DC_LINK, drive_id(d), [volts, 0.0, 0.0]),
+        Request::Encoder(d, health) => {
+            let v = match health {
+                EncoderHealth::Ok => [0.0, 0.0, 0.0],
+                EncoderHealth::Frozen => [1.0, 0.0, 0.0],
+                EncoderHealth::Noisy(sigma) => [2.0, sigma, 0.0],
+            };
+            (kind::ENCODER, drive_id(d), v)
+        }
+        Request::CurrentOffset(d, [a, b]) => (kind::CURRENT_OFFSET, drive_id(d), [a, b, 0.0]),
+        Request::ClearFaults => (kind::CLEAR_FAULTS, 0, [0.0; 3]),
+        Request::Cancel(target) => {
+            let id = match target {
+                CancelTarget::All => 0,
+                CancelTarget::Id(id) => id,
+            };
+            (kind::CANCEL, 0, [f64::from(id), 0.0, 0.0])
+        }
+    };
+    ControlRequest {
+        kind: k,
+        drive,
+        at_sim_time_s: -1.0,
+        value1: v[0],
+        value2: v[1],
+        value3: v[2],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Disturbance;
+
+    #[test]
+    fn every_request_survives_the_wire_and_the_record() {
+        let all = [
+            Request::Pause,
+            Request::Resume,
+            Request::Reset,
+            Request::LoadMass(7000.0),
+            Request::Wind(Disturbance {
+                slewing_torque_nm: 1e4,
+                load_radial_force_n: -200.0,
+                load_tangential_force_n: 50.0,
+            }),
+            Request::PhaseLoss(DriveId::Derricking, true),
+            Request::PhaseLoss(DriveId::Slewing, false),
+            Request::DcLink(DriveId::Slewing, 400.0),
+            Request::Encoder(DriveId::Derricking, EncoderHealth::Frozen),
+            Request::Encoder(DriveId::Slewing, EncoderHealth::Noisy(0.01)),
+            Request::Encoder(DriveId::Slewing, EncoderHealth::Ok),
+            Request::CurrentOffset(DriveId::Derricking, [0.5, -0.25]),
+            Request::ClearFaults,
+            Request::Cancel(CancelTarget::All),
+            Request::Cancel(CancelTarget::Id(17)),
+        ];
+        for r in all {
+            assert_eq!(Request::decode(&request_to_wire(&r)), Ok(r), "{r:?}");
+        }
     }
 }
