@@ -47,8 +47,14 @@ impl Instance {
         let serial = SERIAL
             .lock()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
-        let mut name = format!("t{}-{}", std::process::id(), test.replace('_', "-"));
-        name.truncate(40);
+        // Short: iceoryx2's socket paths hold the name twice (root path and prefix) and must
+        // fit in 108 bytes. A hash of the whole test name keeps truncated names apart.
+        let hash = test.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
+        });
+        let mut short = test.replace('_', "-");
+        short.truncate(8);
+        let name = format!("t{}-{short}-{:04x}", std::process::id(), hash & 0xffff);
         let _ = crane_controller_sdk::wire::remove_instance_files(&name);
         let dir = std::env::temp_dir().join(format!("crane-hil-test-{name}"));
         let _ = std::fs::remove_dir_all(&dir);
@@ -119,6 +125,14 @@ impl Instance {
         }
     }
 
+    /// Send any signal to a child (SIGSTOP, SIGCONT, ...).
+    pub fn signal(&self, k: usize, sig: libc::c_int) {
+        let pid = self.children[k].1.id();
+        // SAFETY: kill(2) with the pid of our own, not yet reaped child and a valid signal.
+        let rc = unsafe { libc::kill(pid as libc::pid_t, sig) };
+        assert_eq!(rc, 0, "kill({pid}, {sig})");
+    }
+
     /// Wait for a child to end within `timeout` and take its output; kills it on timeout.
     pub fn wait(&mut self, k: usize, timeout: Duration) -> Output {
         let start = Instant::now();
@@ -147,19 +161,40 @@ impl Instance {
         self.children[k].1.try_wait().expect("try_wait").is_none()
     }
 
+    /// Panic with its output if the plant this instance started last has ended (waiting to
+    /// connect to it would be waiting for nothing).
+    pub fn assert_plant_alive(&mut self) {
+        let last = self
+            .children
+            .iter_mut()
+            .rev()
+            .find(|(label, ..)| label == "plant");
+        if let Some((_, child, base)) = last {
+            if child.try_wait().expect("try_wait").is_some() {
+                let out = take_output(child, base);
+                panic!(
+                    "the plant ended before the test could connect ({})\nstderr:\n{}",
+                    out.status,
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
+        }
+    }
+
     /// Connect as an observer, retrying until the plant is up (at most `timeout`).
-    pub fn observer(&self, timeout: Duration) -> PlantConnection {
+    pub fn observer(&mut self, timeout: Duration) -> PlantConnection {
         self.connect(Role::Observer, timeout)
     }
 
     /// Connect from the test process, retrying until the plant is up.
-    pub fn connect(&self, role: Role, timeout: Duration) -> PlantConnection {
+    pub fn connect(&mut self, role: Role, timeout: Duration) -> PlantConnection {
         let start = Instant::now();
         loop {
             let opts = ConnectOptions {
                 role,
                 connect_timeout: Duration::from_millis(500),
             };
+            self.assert_plant_alive();
             match PlantConnection::connect(&self.name, &opts) {
                 Ok(c) => return c,
                 Err(e) if start.elapsed() > timeout => panic!("cannot connect: {e}"),
@@ -290,4 +325,33 @@ pub fn instance_files(name: &str) -> (Vec<String>, Vec<String>) {
         &mut root,
     );
     (shm, root)
+}
+
+/// Busy-looping processes that load every core while they live (killed and reaped on drop):
+/// a CI runner under load, for tests of what must not depend on timing.
+pub struct BusyLoad(Vec<Child>);
+
+impl BusyLoad {
+    /// Start `n` busy loops.
+    pub fn start(n: usize) -> Self {
+        let spawn = |_| {
+            Command::new("sh")
+                .args(["-c", "while :; do :; done"])
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("sh starts a busy loop")
+        };
+        Self((0..n).map(spawn).collect())
+    }
+}
+
+impl Drop for BusyLoad {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
 }

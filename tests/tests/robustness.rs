@@ -641,7 +641,7 @@ fn spawn_dol(inst: &mut Instance, next: Survivor) -> usize {
 }
 
 /// An observer connected to the plant with process id `pid`, once it publishes states.
-fn observe_plant(inst: &Instance, pid: u32) -> PlantConnection {
+fn observe_plant(inst: &mut Instance, pid: u32) -> PlantConnection {
     let start = Instant::now();
     loop {
         let obs = inst.observer(LONG);
@@ -679,7 +679,10 @@ fn a_plant_killed_under_a_live_controller_restarts_and_serves_again() {
     let mut inst = Instance::new("plant-restart");
     let mut plant = inst.spawn_plant(&[]);
     let mut ctrl = spawn_dol(&mut inst, cases[0]);
-    let obs = observe_plant(&inst, inst.pid(plant));
+    let obs = {
+        let pid = inst.pid(plant);
+        observe_plant(&mut inst, pid)
+    };
     served(&mut inst, &obs, ctrl, 100, "first plant");
     drop(obs);
     let started = Instant::now();
@@ -718,7 +721,10 @@ fn a_plant_killed_under_a_live_controller_restarts_and_serves_again() {
         // The new plant starts on the same instance: the killed plant's resources (and the
         // old controller, alive or stopped) do not block it.
         plant = inst.spawn_plant(&[]);
-        let obs = observe_plant(&inst, inst.pid(plant));
+        let obs = {
+            let pid = inst.pid(plant);
+            observe_plant(&mut inst, pid)
+        };
         let first = wait_for_state(&obs, Duration::from_secs(10), |_| true)
             .unwrap_or_else(|| panic!("restart {i}: the new plant publishes no state"));
         assert_eq!(

@@ -48,6 +48,28 @@ pub enum ParamError {
     },
 }
 
+/// Largest magnitude of any parameter: beyond it no physical quantity of these cranes lies,
+/// and products of parameters could overflow.
+const MAGNITUDE: f64 = 1e12;
+
+/// (low, high, low excluded, what to say).
+type Range = (f64, f64, bool, &'static str);
+
+/// Physical ranges of the parameters whose extremes would break the fixed-step loop or the
+/// drive: a plant step of 0.1 µs .. 10 ms, a control period of 1 µs .. 1 s and at most 10 000
+/// steps per period, low-voltage drives.
+mod ranges {
+    use super::Range;
+    pub const DT: Range = (1e-7, 1e-2, false, "a step from 1e-7 s to 1e-2 s");
+    pub const CONTROL_PERIOD: Range = (1e-6, 1.0, false, "a period from 1e-6 s to 1 s");
+    pub const STEPS_PER_PERIOD: f64 = 10_000.0;
+    pub const DC_LINK_V: Range = (0.0, 2000.0, true, "a voltage in (0, 2000] V");
+    pub const TRIP_A: Range = (0.0, 1e4, true, "a current in (0, 1e4] A");
+    pub const LINE_V: Range = (0.0, 1000.0, false, "a line voltage in [0, 1000] V");
+    pub const GRID_HZ: Range = (0.0, 400.0, true, "a frequency in (0, 400] Hz");
+    pub const MASS_KG: Range = (0.0, 1e5, true, "a mass in (0, 1e5] kg");
+}
+
 struct Check {
     first: Option<ParamError>,
 }
@@ -66,16 +88,27 @@ impl Check {
         self.field(
             format!("{prefix}{name}"),
             value,
-            value > 0.0,
-            "a finite number > 0",
+            value > 0.0 && value <= MAGNITUDE,
+            "a finite number in (0, 1e12]",
         );
     }
     fn non_negative(&mut self, prefix: &str, name: &str, value: f64) {
         self.field(
             format!("{prefix}{name}"),
             value,
-            value >= 0.0,
-            "a finite number >= 0",
+            (0.0..=MAGNITUDE).contains(&value),
+            "a finite number in [0, 1e12]",
+        );
+    }
+    /// A value in a physical range `lo..=hi` (`lo` excluded when `open_low`).
+    fn within(&mut self, prefix: &str, name: &str, value: f64, range: Range) {
+        let (lo, hi, open_low, expected) = range;
+        let above = if open_low { value > lo } else { value >= lo };
+        self.field(
+            format!("{prefix}{name}"),
+            value,
+            above && value <= hi,
+            expected,
         );
     }
 }
@@ -123,8 +156,18 @@ fn check_drive(c: &mut Check, prefix: &str, d: &DriveParams) {
     );
     c.positive(&mp, "mutual-inductance-h", m.mutual_inductance_h);
     let ip = format!("{prefix}inverter.");
-    c.positive(&ip, "dc-link-voltage-v", d.inverter.dc_link_voltage_v);
-    c.positive(&ip, "overcurrent-trip-a", d.inverter.overcurrent_trip_a);
+    c.within(
+        &ip,
+        "dc-link-voltage-v",
+        d.inverter.dc_link_voltage_v,
+        ranges::DC_LINK_V,
+    );
+    c.within(
+        &ip,
+        "overcurrent-trip-a",
+        d.inverter.overcurrent_trip_a,
+        ranges::TRIP_A,
+    );
     c.non_negative(
         &ip,
         "off-state-resistance-ohm",
@@ -136,12 +179,17 @@ fn check_drive(c: &mut Check, prefix: &str, d: &DriveParams) {
 pub fn validate(p: &PlantParams) -> Result<(), ParamError> {
     let mut c = Check { first: None };
     let s = &p.simulation;
-    c.positive("simulation.", "dt-s", s.dt_s);
-    c.positive("simulation.", "control-period-s", s.control_period_s);
+    c.within("simulation.", "dt-s", s.dt_s, ranges::DT);
+    c.within(
+        "simulation.",
+        "control-period-s",
+        s.control_period_s,
+        ranges::CONTROL_PERIOD,
+    );
     let k = &p.crane;
     let cp = "crane.";
-    c.positive(cp, "load-mass-kg", k.load_mass_kg);
-    c.positive(cp, "trolley-mass-kg", k.trolley_mass_kg);
+    c.within(cp, "load-mass-kg", k.load_mass_kg, ranges::MASS_KG);
+    c.within(cp, "trolley-mass-kg", k.trolley_mass_kg, ranges::MASS_KG);
     c.positive(
         cp,
         "slewing-drive-inertia-kgm2",
@@ -198,8 +246,8 @@ pub fn validate(p: &PlantParams) -> Result<(), ParamError> {
     check_drive(&mut c, "slewing-drive.", &p.slewing_drive);
     check_drive(&mut c, "derricking-drive.", &p.derricking_drive);
     let g = &p.grid;
-    c.non_negative("grid.", "line-voltage-v", g.line_voltage_v);
-    c.positive("grid.", "frequency-hz", g.frequency_hz);
+    c.within("grid.", "line-voltage-v", g.line_voltage_v, ranges::LINE_V);
+    c.within("grid.", "frequency-hz", g.frequency_hz, ranges::GRID_HZ);
     for (name, v) in [
         ("grid.slewing-direction", g.slewing_direction),
         ("grid.derricking-direction", g.derricking_direction),
@@ -210,6 +258,13 @@ pub fn validate(p: &PlantParams) -> Result<(), ParamError> {
         return Err(e);
     }
     let n = s.control_period_s / s.dt_s;
+    if n.round() > ranges::STEPS_PER_PERIOD {
+        return Err(ParamError::OutOfRange {
+            field: "simulation.control-period-s".into(),
+            value: s.control_period_s,
+            expected: "at most 10 000 plant steps (simulation.dt-s) per control period",
+        });
+    }
     if (n - n.round()).abs() > 1e-9 * n || n.round() < 1.0 {
         return Err(ParamError::ControlPeriodNotMultiple {
             control_period_s: s.control_period_s,
