@@ -1,4 +1,5 @@
 //! The monotonic clock both sides stamp messages with.
+#![allow(unsafe_code)]
 
 /// CLOCK_MONOTONIC in nanoseconds: comparable between processes on one machine.
 pub fn monotonic_ns() -> u64 {

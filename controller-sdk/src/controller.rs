@@ -35,7 +35,7 @@ pub trait Controller {
 }
 
 /// Options of [`run`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct RunOptions {
     /// Instance to connect to.
     pub instance: String,
@@ -49,6 +49,9 @@ pub struct RunOptions {
     pub max_periods: Option<u64>,
     /// On stop (Ctrl-C, limit, finished), answer the last state with both drives disabled.
     pub disable_on_stop: bool,
+    /// The run stops when this flag is set (by the host program, a signal handler, another
+    /// thread). [`RunOptions::with_ctrl_c`] sets it on Ctrl-C / SIGTERM.
+    pub stop: Arc<AtomicBool>,
 }
 
 impl RunOptions {
@@ -61,7 +64,15 @@ impl RunOptions {
             until_sim_time_s: None,
             max_periods: None,
             disable_on_stop: true,
+            stop: Arc::new(AtomicBool::new(false)),
         }
+    }
+
+    /// These options, stopping on Ctrl-C / SIGTERM: the process-wide [`ctrl_c_flag`] (its
+    /// handler is installed on first use, unless the process installed one of its own).
+    pub fn with_ctrl_c(mut self) -> Self {
+        self.stop = ctrl_c_flag();
+        self
     }
 }
 
@@ -112,8 +123,9 @@ impl RunSummary {
     }
 }
 
-/// The process-wide stop flag, set by Ctrl-C / SIGTERM (the handler is installed on first use).
-pub fn stop_flag() -> Arc<AtomicBool> {
+/// The process-wide stop flag, set by Ctrl-C / SIGTERM (the handler is installed on first use;
+/// a process that has its own handler keeps it, and the flag is then never set by a signal).
+pub fn ctrl_c_flag() -> Arc<AtomicBool> {
     static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
     FLAG.get_or_init(|| {
         let flag = Arc::new(AtomicBool::new(false));
@@ -138,7 +150,7 @@ fn histogram() -> Histogram<u64> {
     Histogram::new_with_bounds(1, 60_000_000_000, 3).expect("valid histogram bounds")
 }
 
-/// Connect and run `controller` until Ctrl-C, a limit, or the controller finishes.
+/// Connect and run `controller` until `opts.stop` is set, a limit, or the controller finishes.
 pub fn run<C: Controller>(controller: &mut C, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let conn = PlantConnection::connect(&opts.instance, &opts.connect)?;
     run_on(&conn, controller, opts)
@@ -150,7 +162,7 @@ pub fn run_on<C: Controller>(
     controller: &mut C,
     opts: &RunOptions,
 ) -> Result<RunSummary, RunError> {
-    let stop = stop_flag();
+    let stop = &opts.stop;
     controller.init(conn.info());
     let mut s = RunSummary {
         reason: StopReason::Interrupted,

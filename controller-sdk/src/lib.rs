@@ -32,12 +32,43 @@
 //! }
 //!
 //! fn main() -> Result<(), RunError> {
-//!     let mut opts = RunOptions::new("demo");
+//!     let mut opts = RunOptions::new("demo").with_ctrl_c();
 //!     opts.until_sim_time_s = Some(20.0);
 //!     let summary = run(&mut DirectOnLine, &opts)?;
 //!     println!("{}", summary.timing_line());
 //!     Ok(())
 //! }
+//! ```
+//!
+//! ## The same controller in-process, for `cargo test`
+//!
+//! `crane_plant::closed_loop` runs any [`Controller`] against the plant inside the calling
+//! process (no IPC), through the same per-period core and the same wire structs as the
+//! lockstep server: the trace and the report are those of the HIL run, bit for bit, in
+//! milliseconds. A unit test of a controller:
+//!
+//! ```
+//! use crane_controller_sdk::prelude::*;
+//! use crane_plant::{closed_loop, ClosedLoopOptions, PlantParams};
+//!
+//! /// Holds both inverters at a small constant voltage vector.
+//! struct Hold;
+//!
+//! impl Controller for Hold {
+//!     fn step(&mut self, _state: &PlantState) -> DriveCommands {
+//!         DriveCommands {
+//!             slewing: DriveCommand::enabled(5.0, 0.0),
+//!             derricking: DriveCommand::enabled(5.0, 0.0),
+//!         }
+//!     }
+//! }
+//!
+//! let run = closed_loop(&mut Hold, &PlantParams::default(), &ClosedLoopOptions::new(0.05))?;
+//! assert_eq!(run.periods, 500);
+//! assert_eq!(run.finished.counters.command_timeouts, 0);
+//! let last = run.last_state.expect("states were published");
+//! assert!(last.derricking.i_alpha_a > 0.0, "a DC voltage drives a DC current");
+//! # Ok::<(), crane_plant::offline::ClosedLoopError>(())
 //! ```
 #![warn(missing_docs)]
 

@@ -13,6 +13,8 @@
 //! - the type-name table is the table with the header `| struct | iceoryx2 type name |
 //!   size [bytes] | ... |`: one row per payload struct (back-quoted struct, back-quoted type
 //!   name, size).
+// The `#[type_name]` of a payload is read through an unsafe trait method.
+#![allow(unsafe_code)]
 
 use core::mem::{align_of, offset_of, size_of};
 use crane_controller_sdk::wire::control::{

@@ -35,7 +35,7 @@ pub struct CommonArgs {
 impl CommonArgs {
     /// Runner options from these arguments.
     pub fn run_options(&self) -> RunOptions {
-        let mut o = RunOptions::new(&self.instance);
+        let mut o = RunOptions::new(&self.instance).with_ctrl_c();
         o.until_sim_time_s = self.until;
         o.max_periods = self.periods;
         o.state_timeout = Duration::from_millis(self.state_timeout_ms);

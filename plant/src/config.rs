@@ -2,7 +2,7 @@
 //! need only name what it changes. Unknown keys, wrong types and out-of-range values are refused
 //! with the name of the field.
 
-use crate::model::validate::validate;
+use crate::model::validate;
 use crate::model::{ParamError, PlantParams};
 use std::path::{Path, PathBuf};
 

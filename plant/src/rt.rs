@@ -1,5 +1,6 @@
 //! OS-specific real-time helpers, all `unsafe` of the plant in one place: absolute-deadline
 //! sleeping on CLOCK_MONOTONIC, memory locking and real-time scheduling (both best effort).
+#![allow(unsafe_code)]
 
 use std::time::Duration;
 

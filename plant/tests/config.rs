@@ -83,3 +83,36 @@ fn malformed_toml_is_refused_with_the_file() {
     let m = message("[crane\nload-mass-kg = 1");
     assert!(m.contains("test.toml"), "{m}");
 }
+
+#[test]
+fn physically_absurd_values_are_refused_by_name() {
+    for (toml, field) in [
+        (
+            "[simulation]\ndt-s = 1e-15\ncontrol-period-s = 1e-4",
+            "simulation.dt-s",
+        ),
+        (
+            "[simulation]\ndt-s = 1e-7\ncontrol-period-s = 0.01",
+            "simulation.control-period-s",
+        ),
+        (
+            "[slewing-drive.inverter]\ndc-link-voltage-v = 1e300",
+            "slewing-drive.inverter.dc-link-voltage-v",
+        ),
+        (
+            "[derricking-drive.inverter]\novercurrent-trip-a = 1e9",
+            "derricking-drive.inverter.overcurrent-trip-a",
+        ),
+        ("[crane]\nload-mass-kg = 1e200", "crane.load-mass-kg"),
+        (
+            "[crane]\nrope-stiffness-n-per-m = 1e300",
+            "crane.rope-stiffness-n-per-m",
+        ),
+        ("[crane]\ntrolley-mass-kg = 1e30", "crane.trolley-mass-kg"),
+        ("[grid]\nline-voltage-v = 1e6", "grid.line-voltage-v"),
+        ("[grid]\nfrequency-hz = 1e9", "grid.frequency-hz"),
+    ] {
+        let m = message(toml);
+        assert!(m.contains(field), "{toml:?}: {m}");
+    }
+}

@@ -1,7 +1,7 @@
 //! Physics invariants of the full plant model: energy balance, conservation laws, the
 //! pendulum's analytic period, RK4 convergence order, friction that holds.
 
-use crane_plant::model::state::idx;
+use crane_plant::model::idx;
 use crane_plant::model::{Disturbance, DriveId, Plant, PlantParams, StateVector, VoltageCommand};
 use crane_plant::offline::{simulate, GridSource, OfflineOptions};
 

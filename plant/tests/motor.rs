@@ -1,8 +1,8 @@
 //! The induction machine against its analytic steady state, and the catalog identification.
 
 use crane_plant::model::identification::{default_motor, fit_motor, CatalogData, FitError};
-use crane_plant::model::integrator::rk4_step;
-use crane_plant::model::motor::InductionMachine;
+use crane_plant::model::rk4_step;
+use crane_plant::model::InductionMachine;
 use nalgebra::SVector;
 use std::f64::consts::PI;
 

@@ -2,6 +2,8 @@
 //! own iceoryx2 instance (prefix + root path), children reaped and shared memory removed.
 
 use crane_controller_sdk::prelude::*;
+mod os;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -119,18 +121,13 @@ impl Instance {
 
     /// Send SIGTERM to a child (it should stop cleanly).
     pub fn terminate(&mut self, k: usize) {
-        // SAFETY: kill(2) with a pid of our own child and a valid signal number.
-        unsafe {
-            libc::kill(self.children[k].1.id() as libc::pid_t, libc::SIGTERM);
-        }
+        self.signal(k, libc::SIGTERM);
     }
 
     /// Send any signal to a child (SIGSTOP, SIGCONT, ...).
     pub fn signal(&self, k: usize, sig: libc::c_int) {
         let pid = self.children[k].1.id();
-        // SAFETY: kill(2) with the pid of our own, not yet reaped child and a valid signal.
-        let rc = unsafe { libc::kill(pid as libc::pid_t, sig) };
-        assert_eq!(rc, 0, "kill({pid}, {sig})");
+        os::kill(pid, sig).unwrap_or_else(|e| panic!("kill({pid}, {sig}): {e}"));
     }
 
     /// Wait for a child to end within `timeout` and take its output; kills it on timeout.

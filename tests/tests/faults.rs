@@ -29,7 +29,17 @@ fn control(inst: &Instance) -> PlantControl {
 #[test]
 fn injected_faults_act_on_the_plant_and_show_in_the_state() {
     let mut inst = Instance::new("faults");
-    // Real-time pace so that the observer sees each phase of the run.
+    // Real-time pace so that the observer sees each phase of the run. On a loaded machine a
+    // real-time controller misses periods; the held voltage vector then stops rotating and
+    // the current climbs (the average-value inverter's known limit): a high trip level keeps
+    // the over-current protection out of this test of fault injection.
+    let config = inst.path("no-overcurrent.toml");
+    std::fs::write(
+        &config,
+        "[slewing-drive.inverter]\novercurrent-trip-a = 5000.0\n\
+         [derricking-drive.inverter]\novercurrent-trip-a = 5000.0\n",
+    )
+    .unwrap();
     let plant = inst.spawn_plant(&[
         "--clock",
         "realtime",
@@ -37,6 +47,8 @@ fn injected_faults_act_on_the_plant_and_show_in_the_state() {
         "30",
         "--command-timeout-ms",
         "5000",
+        "--config",
+        config.to_str().unwrap(),
     ]);
     let ctrl = inst.spawn_controller("dol-controller", &[]);
     let obs = inst.observer(LONG);

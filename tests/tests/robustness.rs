@@ -169,13 +169,6 @@ fn output_of(inst: &mut Instance, k: usize) -> Output {
     inst.wait(k, LONG)
 }
 
-/// SIGSTOP / SIGCONT a child.
-fn signal(inst: &Instance, k: usize, sig: libc::c_int) {
-    // SAFETY: kill(2) with the pid of our own, not yet reaped child and a valid signal number.
-    let rc = unsafe { libc::kill(inst.pid(k) as libc::pid_t, sig) };
-    assert_eq!(rc, 0, "kill({}, {sig})", inst.pid(k));
-}
-
 // ---------------------------------------------------------------------------------------------
 // 1. Bad-command fuzz
 // ---------------------------------------------------------------------------------------------
@@ -713,7 +706,7 @@ fn a_plant_killed_under_a_live_controller_restarts_and_serves_again() {
                     "restart {i}: controller with a long state timeout ended"
                 );
                 if case == Survivor::Stopped {
-                    signal(&inst, ctrl, libc::SIGSTOP);
+                    inst.signal(ctrl, libc::SIGSTOP);
                 }
             }
         }

@@ -93,7 +93,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         connect_timeout: Duration::from_millis(a.connect_timeout_ms),
     };
     let conn = PlantConnection::connect(&a.instance, &opts)?;
-    let stop = crane_controller_sdk::controller::stop_flag();
+    let stop = crane_controller_sdk::controller::ctrl_c_flag();
     let tty = std::io::stdout().is_terminal();
     let interval = Duration::from_millis(a.interval_ms.max(10));
     let mut shown = 0u64;

@@ -28,7 +28,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let mut params = crane_plant::config::load(a.config.as_deref())?;
     if let Some(dt) = a.dt {
         params.simulation.dt_s = dt;
-        crane_plant::model::validate::validate(&params)?;
+        crane_plant::model::validate(&params)?;
     }
     let trace_every = a.out.trace_every(params.simulation.dt_s)?;
     let trace_path = match (&a.out.trace, &a.plots) {

@@ -1,24 +1,31 @@
 //! The pure plant model: no I/O, no clock, no transport. A derivative function and a
 //! fixed-step `step()` that never allocates.
+//!
+//! The parameter structs live in [`params`], the identification of a motor from catalog data
+//! in [`identification`]; everything else a user needs is re-exported here, so each type has
+//! one path.
 
-pub mod drive;
-pub mod faults;
+mod drive;
+mod faults;
 pub mod identification;
-pub mod integrator;
-pub mod inverter;
-pub mod mechanics;
-pub mod motor;
-pub mod outputs;
+mod integrator;
+mod inverter;
+mod mechanics;
+mod motor;
+mod outputs;
 pub mod params;
-pub mod plant;
-pub mod sensors;
-pub mod state;
-pub mod validate;
+mod plant;
+mod sensors;
+mod state;
+mod validate;
 
-pub use inverter::{CommandOutcome, Fault, InverterStatus, VoltageCommand};
-pub use mechanics::Disturbance;
+pub use integrator::rk4_step;
+pub use inverter::{CommandOutcome, Fault, InverterStage, InverterStatus, VoltageCommand};
+pub use mechanics::{Coordinates, Disturbance};
+pub use motor::{Ab, InductionMachine, MotorParams, SteadyState};
 pub use outputs::{CraneOutputs, DriveOutputs, EnergyBalance};
 pub use params::PlantParams;
-pub use plant::Plant;
-pub use state::{DriveId, StateVector};
-pub use validate::ParamError;
+pub use plant::{Model, Plant};
+pub use sensors::{phase_currents, Encoder, MAX_WINDOW};
+pub use state::{idx, rotor_flux, stator_current, DriveId, StateVector, DOF, N};
+pub use validate::{fastest_mode, validate, ParamError, STABILITY_MARGIN};

@@ -48,9 +48,10 @@ pub enum ParamError {
     },
 }
 
-/// Largest magnitude of any parameter: beyond it no physical quantity of these cranes lies,
-/// and products of parameters could overflow.
-const MAGNITUDE: f64 = 1e12;
+/// Largest magnitude of any parameter: far beyond any physical quantity of these cranes (tests
+/// hold a part still with an inertia of 1e16 kg·m²), well below where products of parameters
+/// could overflow.
+const MAGNITUDE: f64 = 1e20;
 
 /// (low, high, low excluded, what to say).
 type Range = (f64, f64, bool, &'static str);
@@ -89,7 +90,7 @@ impl Check {
             format!("{prefix}{name}"),
             value,
             value > 0.0 && value <= MAGNITUDE,
-            "a finite number in (0, 1e12]",
+            "a finite number in (0, 1e20]",
         );
     }
     fn non_negative(&mut self, prefix: &str, name: &str, value: f64) {
@@ -97,7 +98,7 @@ impl Check {
             format!("{prefix}{name}"),
             value,
             (0.0..=MAGNITUDE).contains(&value),
-            "a finite number in [0, 1e12]",
+            "a finite number in [0, 1e20]",
         );
     }
     /// A value in a physical range `lo..=hi` (`lo` excluded when `open_low`).
@@ -189,7 +190,7 @@ pub fn validate(p: &PlantParams) -> Result<(), ParamError> {
     let k = &p.crane;
     let cp = "crane.";
     c.within(cp, "load-mass-kg", k.load_mass_kg, ranges::MASS_KG);
-    c.within(cp, "trolley-mass-kg", k.trolley_mass_kg, ranges::MASS_KG);
+    c.positive(cp, "trolley-mass-kg", k.trolley_mass_kg);
     c.positive(
         cp,
         "slewing-drive-inertia-kgm2",

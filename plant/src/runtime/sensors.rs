@@ -3,7 +3,7 @@
 
 use super::wire_map::{fault_code, status_code};
 use crate::model::params::{DriveParams, PlantParams};
-use crate::model::sensors::{phase_currents, Encoder};
+use crate::model::{phase_currents, Encoder};
 use crate::model::{DriveId, Plant};
 use crane_controller_sdk::blocks::transforms::clarke;
 use crane_controller_sdk::wire::control::{crane_injected, injected};
