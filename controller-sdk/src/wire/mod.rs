@@ -142,10 +142,10 @@ pub fn remove_instance_files(name: &str) -> std::io::Result<usize> {
     let prefix = instance_prefix(name);
     let mut removed = 0;
     for entry in std::fs::read_dir("/dev/shm")?.flatten() {
-        if entry.file_name().to_string_lossy().starts_with(&prefix) {
-            if std::fs::remove_file(entry.path()).is_ok() {
-                removed += 1;
-            }
+        if entry.file_name().to_string_lossy().starts_with(&prefix)
+            && std::fs::remove_file(entry.path()).is_ok()
+        {
+            removed += 1;
         }
     }
     let root = std::path::PathBuf::from(instance_root(name));

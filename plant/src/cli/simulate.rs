@@ -111,7 +111,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 /// A progress bar on a terminal (stderr), none otherwise (pipes, CI logs stay quiet).
 fn progress_bar(duration_s: f64) -> Option<indicatif::ProgressBar> {
     use std::io::IsTerminal;
-    if !std::io::stderr().is_terminal() || !(duration_s > 0.0) {
+    if !std::io::stderr().is_terminal() || duration_s.is_nan() || duration_s <= 0.0 {
         return None;
     }
     let bar = indicatif::ProgressBar::new(1000);

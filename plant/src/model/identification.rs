@@ -226,7 +226,9 @@ fn check(cat: &CatalogData) -> Result<(), FitError> {
             "in [0, 1)",
         );
     }
-    if !(cat.breakdown_torque() > 1.05 * cat.rated_torque()) {
+    // NaN-safe: refused unless the comparison holds.
+    let breakdown_above_rated = cat.breakdown_torque() > 1.05 * cat.rated_torque();
+    if !breakdown_above_rated {
         return bad(
             "breakdown-torque-nm",
             cat.breakdown_torque(),
@@ -324,10 +326,11 @@ fn solve4(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> Option<[f64; 4]> {
         }
         a.swap(c, piv);
         b.swap(c, piv);
+        let pivot_row = a[c];
         for r in c + 1..4 {
-            let f = a[r][c] / a[c][c];
-            for k in c..4 {
-                a[r][k] -= f * a[c][k];
+            let f = a[r][c] / pivot_row[c];
+            for (x, p) in a[r].iter_mut().zip(pivot_row).skip(c) {
+                *x -= f * p;
             }
             b[r] -= f * b[c];
         }

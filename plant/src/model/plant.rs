@@ -265,7 +265,7 @@ impl Plant {
 
     /// True at the start of a control period, when a new command is due.
     pub fn at_control_boundary(&self) -> bool {
-        self.step_index % self.steps_per_period == 0
+        self.step_index.is_multiple_of(self.steps_per_period)
     }
 
     /// Index of the current control period.

@@ -76,9 +76,11 @@ pub struct CharacteristicsAccumulator {
 
 impl Default for CharacteristicsAccumulator {
     fn default() -> Self {
-        let mut max = Characteristics::default();
-        max.derrick_power_max_w = f64::NEG_INFINITY;
-        max.slew_power_max_w = f64::NEG_INFINITY;
+        let max = Characteristics {
+            derrick_power_max_w: f64::NEG_INFINITY,
+            slew_power_max_w: f64::NEG_INFINITY,
+            ..Characteristics::default()
+        };
         Self {
             max,
             sum_sq: [0.0; 4],

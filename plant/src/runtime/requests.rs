@@ -358,8 +358,7 @@ mod tests {
             assert!(Request::decode(&req(kind::ENCODER, 0, [2.0, x, 0.0])).is_err());
             assert!(Request::decode(&req(kind::ENCODER, 0, [x, 0.1, 0.0])).is_err());
             assert!(
-                Request::decode(&req(kind::PHASE_LOSS, 1, [x, 0.0, 0.0])).is_err()
-                    == !x.is_finite()
+                Request::decode(&req(kind::PHASE_LOSS, 1, [x, 0.0, 0.0])).is_err() != x.is_finite()
             );
         }
         assert!(Request::decode(&req(kind::ENCODER, 0, [2.0, -0.1, 0.0])).is_err());

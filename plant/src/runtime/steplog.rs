@@ -42,7 +42,7 @@ impl StepLog {
     pub fn after_step(&mut self, plant: &Plant, sensor_faults: [u32; 2]) -> Result<(), TraceError> {
         self.table.add(&sample(plant));
         if let Some(t) = self.trace.as_mut() {
-            if plant.step_index() % self.every == 0 {
+            if plant.step_index().is_multiple_of(self.every) {
                 if self.lossless {
                     t.push_blocking(row(plant, sensor_faults))?;
                 } else {

@@ -48,13 +48,6 @@ pub enum PortsError {
     },
 }
 
-/// What happened on the command side while waiting.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct Drained {
-    /// Command samples taken off the queue.
-    pub received: u64,
-}
-
 /// The plant's ports.
 pub struct PlantPorts {
     instance: String,

@@ -114,7 +114,7 @@ pub fn run(l: &mut Link, wait: WaitKind, o: &RealtimeOptions) -> Result<Realtime
             }
         }
         l.close_period(Liveness::Alive)?;
-        if k % 50 == 0 {
+        if k.is_multiple_of(50) {
             l.ports.refresh_connections();
         }
         if monotonic_ns() > deadline + period_ns {

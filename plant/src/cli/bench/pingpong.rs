@@ -20,11 +20,11 @@ fn hist() -> Histogram<u64> {
 fn node(instance: &str) -> anyhow::Result<Node<ipc::Service>> {
     let config = wire::instance_config(instance)?;
     std::fs::create_dir_all(wire::instance_root(instance))?;
-    Ok(NodeBuilder::new()
+    NodeBuilder::new()
         .config(&config)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| anyhow::anyhow!("node: {e:?}"))?)
+        .map_err(|e| anyhow::anyhow!("node: {e:?}"))
 }
 
 fn service_name(n: &str) -> anyhow::Result<ServiceName> {
@@ -38,15 +38,14 @@ fn err(e: &dyn std::fmt::Debug) -> anyhow::Error {
     anyhow::anyhow!("iceoryx2: {e:?}")
 }
 
-/// A publisher on service `out` and a subscriber on service `back`.
-fn ports<O, B>(
-    node: &Node<Ipc>,
-    out: &str,
-    back: &str,
-) -> anyhow::Result<(
+/// A publisher of `O` and a subscriber of `B`.
+type PubSub<O, B> = (
     iceoryx2::port::publisher::Publisher<Ipc, O, ()>,
     iceoryx2::port::subscriber::Subscriber<Ipc, B, ()>,
-)>
+);
+
+/// A publisher on service `out` and a subscriber on service `back`.
+fn ports<O, B>(node: &Node<Ipc>, out: &str, back: &str) -> anyhow::Result<PubSub<O, B>>
 where
     O: std::fmt::Debug + ZeroCopySend + 'static,
     B: std::fmt::Debug + ZeroCopySend + 'static,
