@@ -302,6 +302,7 @@ fn code_constants() -> Vec<(&'static str, Value)> {
             "control_kind::CLEAR_FAULTS",
             int(control_kind::CLEAR_FAULTS),
         ),
+        ("control_kind::CANCEL", int(control_kind::CANCEL)),
         ("drive_id::SLEWING", int(drive_id::SLEWING)),
         ("drive_id::DERRICKING", int(drive_id::DERRICKING)),
         ("control_status::ACCEPTED", int(control_status::ACCEPTED)),
@@ -314,6 +315,15 @@ fn code_constants() -> Vec<(&'static str, Value)> {
         (
             "control_status::SCHEDULE_FULL",
             int(control_status::SCHEDULE_FULL),
+        ),
+        (
+            "control_status::BEYOND_RUN",
+            int(control_status::BEYOND_RUN),
+        ),
+        ("control_status::BUSY", int(control_status::BUSY)),
+        (
+            "control_status::UNKNOWN_ID",
+            int(control_status::UNKNOWN_ID),
         ),
         ("injected::PHASE_LOSS", int(injected::PHASE_LOSS)),
         ("injected::DC_LINK_SAG", int(injected::DC_LINK_SAG)),

@@ -152,7 +152,42 @@ fn bench_step(steps: u64) -> anyhow::Result<Value> {
     let r = simulate(&params, &opts, |_| {})?.report;
     let realtime_factor = r.duration_s / r.wall_s;
     println!("step: {ns_per_step:.0} ns per plant step (both motors, with commands); paper scenario 20 s in {:.3} s = {realtime_factor:.0}x real time", r.wall_s);
-    Ok(json!({ "ns_per_step": ns_per_step, "realtime_factor": realtime_factor, "steps": steps }))
+    let closed_loop = bench_closed_loop(&params)?;
+    Ok(json!({
+        "ns_per_step": ns_per_step,
+        "realtime_factor": realtime_factor,
+        "steps": steps,
+        "closed_loop_vf": closed_loop,
+    }))
+}
+
+/// The in-process closed loop with the example V/f controller (`vf-controller`'s defaults):
+/// control periods per second through the whole per-period core (sensors, rules, watchdog,
+/// Table 1), no IPC.
+fn bench_closed_loop(params: &PlantParams) -> anyhow::Result<Value> {
+    use crane_examples::vf::{VfController, VfSettings};
+    let drive = |ramp_time_s| VfSettings {
+        target_speed_rad_s: 95.0,
+        ramp_time_s,
+        ..VfSettings::default()
+    };
+    let mut vf = VfController::new(drive(8.0), drive(3.0));
+    let opts = crane_plant::ClosedLoopOptions::new(5.0);
+    let run = crane_plant::closed_loop(&mut vf, params, &opts)?;
+    let wall = run.finished.report.wall_s;
+    let periods_per_s = run.periods as f64 / wall;
+    println!(
+        "closed loop in-process (V/f controller): {} periods in {wall:.3} s = {periods_per_s:.0} periods/s ({:.0} ns per period, {:.0}x real time)",
+        run.periods,
+        1e9 / periods_per_s,
+        run.finished.report.duration_s / wall
+    );
+    Ok(json!({
+        "periods": run.periods,
+        "wall_s": wall,
+        "periods_per_s": periods_per_s,
+        "ns_per_period": 1e9 / periods_per_s,
+    }))
 }
 
 fn bin_path(name: &str) -> anyhow::Result<PathBuf> {
