@@ -1,6 +1,7 @@
 //! Harness of the multi-process tests: real plant and controller processes, each test on its
 //! own iceoryx2 instance (prefix + root path), children reaped and shared memory removed.
 
+use crane_controller_sdk::fault_injection::PlantControl;
 use crane_controller_sdk::prelude::*;
 mod os;
 
@@ -178,6 +179,22 @@ impl Instance {
         }
     }
 
+    /// A control-service client of this instance, retrying until the plant is up (at most
+    /// `timeout`).
+    pub fn control(&mut self, timeout: Duration) -> PlantControl {
+        let start = Instant::now();
+        loop {
+            self.assert_plant_alive();
+            match PlantControl::connect(&self.name) {
+                Ok(c) => return c,
+                Err(e) if start.elapsed() > timeout => {
+                    panic!("cannot connect the control client: {e}")
+                }
+                Err(_) => std::thread::sleep(Duration::from_millis(20)),
+            }
+        }
+    }
+
     /// Connect as an observer, retrying until the plant is up (at most `timeout`).
     pub fn observer(&mut self, timeout: Duration) -> PlantConnection {
         self.connect(Role::Observer, timeout)
@@ -351,4 +368,27 @@ impl Drop for BusyLoad {
             let _ = c.wait();
         }
     }
+}
+
+/// The reference run: `crane-plant simulate` (the paper's direct-on-line start) for
+/// `duration_s`, traced at every plant step, into the instance's scratch directory. Returns
+/// the trace and the report files.
+pub fn simulate_reference(inst: &Instance, duration_s: f64) -> (PathBuf, PathBuf) {
+    let (trace, report) = (inst.path("sim.csv"), inst.path("sim.json"));
+    let out = Command::new(bin("crane-plant"))
+        .args([
+            "simulate",
+            "--duration",
+            &duration_s.to_string(),
+            "--trace-rate",
+            "20000",
+        ])
+        .arg("--trace")
+        .arg(&trace)
+        .arg("--report-json")
+        .arg(&report)
+        .output()
+        .expect("simulate runs");
+    assert!(out.status.success(), "simulate: {}", stderr(&out));
+    (trace, report)
 }

@@ -15,17 +15,6 @@ const LONG: Duration = Duration::from_secs(60);
 const SLEWING: u32 = 0;
 const DERRICKING: u32 = 1;
 
-fn control(inst: &Instance) -> PlantControl {
-    let start = std::time::Instant::now();
-    loop {
-        match PlantControl::connect(&inst.name) {
-            Ok(c) => return c,
-            Err(e) if start.elapsed() > LONG => panic!("{e}"),
-            Err(_) => std::thread::sleep(Duration::from_millis(20)),
-        }
-    }
-}
-
 #[test]
 fn injected_faults_act_on_the_plant_and_show_in_the_state() {
     let mut inst = Instance::new("faults");
@@ -52,7 +41,7 @@ fn injected_faults_act_on_the_plant_and_show_in_the_state() {
     ]);
     let ctrl = inst.spawn_controller("dol-controller", &[]);
     let obs = inst.observer(LONG);
-    let ctl = control(&inst);
+    let ctl = inst.control(LONG);
     let w = Duration::from_secs(10);
     wait_for_state(&obs, w, |s| s.sim_time_s > 0.3).expect("running");
 
@@ -176,7 +165,7 @@ fn injected_faults_act_on_the_plant_and_show_in_the_state() {
 fn bad_control_requests_are_refused_and_the_cli_injects_faults() {
     let mut inst = Instance::new("fault-cli");
     let plant = inst.spawn_plant(&[]);
-    let ctl = control(&inst);
+    let ctl = inst.control(LONG);
     let refused = |r: ControlRequest, code: u32| match ctl.request(&r, Duration::from_secs(5)) {
         Err(ControlError::Refused { status, .. }) => assert_eq!(status, code, "{r:?}"),
         other => panic!("expected refusal {code} for {r:?}, got {other:?}"),
@@ -283,7 +272,7 @@ fn a_run_with_injected_faults_replays_bit_for_bit() {
         rec.to_str().unwrap(),
     ]);
     // Schedule faults before the controller starts: the plant waits at period 0.
-    let ctl = control(&inst);
+    let ctl = inst.control(LONG);
     ctl.load_mass(Some(0.5), 7000.0).unwrap();
     ctl.wind(Some(0.8), 3e4, 500.0, 0.0).unwrap();
     ctl.phase_loss(DERRICKING, Some(1.0), true).unwrap();

@@ -4,12 +4,12 @@
 //! toggling cannot mask a dead controller; a stalled realtime plant skips what it missed; the
 //! control service cannot be filled.
 
-use crane_controller_sdk::fault_injection::PlantControl;
 use crane_controller_sdk::prelude::*;
 use crane_controller_sdk::wire::control::control_status;
 use crane_controller_sdk::wire::plant_to_controller::{fault, status};
 use crane_hil_tests::{
-    assert_identical_traces, bin, read_json, stderr, stdout, wait_for_state, BusyLoad, Instance,
+    assert_identical_traces, bin, read_json, simulate_reference, stderr, stdout, wait_for_state,
+    BusyLoad, Instance,
 };
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -26,32 +26,11 @@ fn running(s: &PlantState) -> bool {
     s.slewing.status == status::RUNNING && s.derricking.status == status::RUNNING
 }
 
-fn control(inst: &Instance) -> PlantControl {
-    let start = Instant::now();
-    loop {
-        match PlantControl::connect(&inst.name) {
-            Ok(c) => return c,
-            Err(e) if start.elapsed() > Duration::from_secs(10) => panic!("control: {e}"),
-            Err(_) => std::thread::sleep(Duration::from_millis(20)),
-        }
-    }
-}
-
 #[test]
 fn lockstep_is_bit_for_bit_on_a_loaded_machine_with_a_stopped_controller() {
     let mut inst = Instance::new("lockstep-under-load");
-    let (sim_trace, sim_report) = (inst.path("sim.csv"), inst.path("sim.json"));
+    let (sim_trace, sim_report) = simulate_reference(&inst, 0.5);
     let (hil_trace, hil_report) = (inst.path("hil.csv"), inst.path("hil.json"));
-    let sim = Command::new(bin("crane-plant"))
-        .args(["simulate", "--duration", "0.5", "--trace-rate", "20000"])
-        .arg("--trace")
-        .arg(&sim_trace)
-        .arg("--report-json")
-        .arg(&sim_report)
-        .output()
-        .expect("simulate runs");
-    assert!(sim.status.success(), "{}", stderr(&sim));
-
     let _load = BusyLoad::start(4);
     let plant = inst.spawn_plant(&[
         "--duration",
@@ -149,7 +128,7 @@ fn a_realtime_controller_stuck_on_an_old_answer_trips_the_drives() {
 fn toggling_pause_and_resume_does_not_mask_a_dead_controller() {
     let mut inst = Instance::new("pause-toggle");
     let plant = inst.spawn_plant(&["--clock", "realtime", "--duration", "30"]);
-    let ctl = control(&inst);
+    let ctl = inst.control(LONG);
     {
         // A controller that keeps both inverters off (so nothing but the watchdog can trip
         // them), then dies.
@@ -231,9 +210,10 @@ fn the_control_service_cannot_be_filled_and_far_times_are_refused() {
     let ctrl = inst.spawn_controller("dol-controller", &[]);
     let obs = inst.observer(LONG);
     wait_for_state(&obs, LONG, |s| s.period_index > 100).expect("running");
+    let name = inst.name.clone();
     let fault = |args: &[&str]| {
         Command::new(bin("crane-plant"))
-            .args(["fault", "--instance", &inst.name])
+            .args(["fault", "--instance", &name])
             .args(args)
             .output()
             .expect("fault runs")
@@ -245,7 +225,7 @@ fn the_control_service_cannot_be_filled_and_far_times_are_refused() {
         "{}",
         stderr(&far)
     );
-    let ctl = control(&inst);
+    let ctl = inst.control(LONG);
     for id in 1..=64 {
         let r = ctl.wind(Some(1e5), 1.0, 0.0, 0.0).unwrap();
         assert_eq!(r.request_id, id);

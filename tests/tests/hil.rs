@@ -4,7 +4,8 @@
 use crane_controller_sdk::prelude::*;
 use crane_controller_sdk::wire::plant_to_controller::{command_flags, fault, status};
 use crane_hil_tests::{
-    assert_identical_traces, bin, read_json, replay, stderr, stdout, wait_for_state, Instance,
+    assert_identical_traces, bin, read_json, replay, simulate_reference, stderr, stdout,
+    wait_for_state, Instance,
 };
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -18,21 +19,8 @@ fn json(path: &std::path::Path) -> serde_json::Value {
 #[test]
 fn lockstep_dol_through_the_hil_path_reproduces_simulate_bit_for_bit() {
     let mut inst = Instance::new("dol-bitwise");
-    let (sim_trace, sim_report) = (inst.path("sim.csv"), inst.path("sim.json"));
+    let (sim_trace, sim_report) = simulate_reference(&inst, 1.0);
     let (hil_trace, hil_report) = (inst.path("hil.csv"), inst.path("hil.json"));
-    let sim = Command::new(bin("crane-plant"))
-        .args(["simulate", "--duration", "1.0", "--trace-rate", "20000"])
-        .arg("--trace")
-        .arg(&sim_trace)
-        .arg("--report-json")
-        .arg(&sim_report)
-        .output()
-        .expect("simulate runs");
-    assert!(
-        sim.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sim.stderr)
-    );
 
     let plant = inst.spawn_plant(&[
         "--command-timeout-ms",
