@@ -165,7 +165,8 @@ impl InverterStage {
                 self.fault = Fault::None
             }
             Fault::CommandTimeout => self.fault = Fault::None,
-            _ => {}
+            // Latched until a reset; nothing to clear without a fault.
+            Fault::Overcurrent | Fault::LimitSwitch | Fault::None => {}
         }
         self.held = cmd;
     }

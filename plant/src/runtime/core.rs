@@ -173,7 +173,7 @@ impl Runtime {
         let last_s = self.end_step.map(|n| n as f64 * self.plant.dt());
         let queued = Timed::decode(raw, now_s, last_s).and_then(|t| match t.request {
             Request::Cancel(target) => self.schedule.cancel(target).map(|_| 0),
-            _ => self.schedule.push(t.request, t.when),
+            request => self.schedule.push(request, t.when),
         });
         let (status, request_id) = match queued {
             Ok(id) => (

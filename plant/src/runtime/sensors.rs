@@ -145,11 +145,11 @@ impl Sensors {
         let f = self.faults[k];
         let measured_angle = match f.encoder {
             EncoderHealth::Noisy(sigma) => o.rotor_angle_rad + sigma * gaussian(&mut self.rng),
-            _ => o.rotor_angle_rad,
+            EncoderHealth::Ok | EncoderHealth::Frozen => o.rotor_angle_rad,
         };
         let (angle, speed) = match f.encoder {
             EncoderHealth::Frozen => (self.frozen[k].0, 0.0),
-            _ => {
+            EncoderHealth::Ok | EncoderHealth::Noisy(_) => {
                 let r = self.encoders[k].sample(measured_angle);
                 self.frozen[k] = r;
                 r
