@@ -12,3 +12,10 @@ pub fn monotonic_ns() -> u64 {
     debug_assert_eq!(rc, 0);
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
+
+/// The effective user id of this process: part of every instance's shared-memory prefix and
+/// of the default root path, and the owner the plant and its clients expect of both.
+pub fn effective_uid() -> u32 {
+    // SAFETY: geteuid(2) takes no arguments, cannot fail and touches no memory of ours.
+    unsafe { libc::geteuid() }
+}

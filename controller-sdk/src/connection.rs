@@ -1,15 +1,19 @@
 //! Connecting to a plant instance: read its information, receive states, send commands.
 
 use crate::clock::monotonic_ns;
-use crate::error::{ConnectError, ReceiveError, SendError};
+use crate::error::{ConnectError, ReceiveError, SendError, TransportError};
+use crate::isolation::qos::{self, QosMismatch};
+use crate::isolation::{self, InstanceCheckError};
 use crate::wire::{self, service_name, ControllerCommand, PlantInfo, PlantState};
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerCreateError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
-use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::EventOpenError;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
+use iceoryx2::service::port_factory::PortFactory;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// How to wait for the next state.
@@ -35,8 +39,12 @@ pub enum Role {
 pub struct ConnectOptions {
     /// Controller or observer.
     pub role: Role,
-    /// How long to wait for the plant's information at connect [wall time].
+    /// How long to wait for the plant at connect [wall time]; it also bounds opening a corrupt
+    /// instance, which iceoryx2 alone would wait for forever.
     pub connect_timeout: Duration,
+    /// Root directory of the instances (`--root-path`); `None` follows [`wire::root_dir`]
+    /// (`$CRANE_HIL_ROOT`, `$XDG_RUNTIME_DIR/crane-hil`, `/tmp/crane-hil-<uid>`).
+    pub root_path: Option<PathBuf>,
 }
 
 impl Default for ConnectOptions {
@@ -44,6 +52,7 @@ impl Default for ConnectOptions {
         Self {
             role: Role::Controller,
             connect_timeout: Duration::from_secs(2),
+            root_path: None,
         }
     }
 }
@@ -68,13 +77,64 @@ pub(crate) fn service_name_of(name: &str) -> ServiceName {
         .expect("service names of the wire contract are valid")
 }
 
+/// The shortest bound of the helper-thread open, whatever the connect timeout.
+const MIN_OPEN_BOUND: Duration = Duration::from_millis(250);
+
+/// Remove the resources dead nodes left (a SIGKILLed controller's publisher still counts).
+pub(crate) fn clean_dead_nodes(config: &iceoryx2::config::Config) -> usize {
+    let mut dead = 0;
+    let _ = Node::<Ipc>::list(config, |state| {
+        if let NodeState::Dead(view) = state {
+            dead += 1;
+            let _ = view.try_remove_stale_resources();
+        }
+        CallbackProgression::Continue
+    });
+    dead
+}
+
+/// Check the instance (root path owned and private, shared memory ours, empty segments
+/// removed) and, once per connect, open it on a helper thread bounded by `bound`.
+/// `Ok(None)`: no plant has run under this root path.
+pub(crate) fn guard_instance(
+    root: Option<&Path>,
+    instance: &str,
+    bound: Option<Duration>,
+) -> Result<Option<iceoryx2::config::Config>, InstanceCheckError> {
+    let config = wire::instance_config_in(root, instance)?;
+    if !isolation::check_root(root, instance, false)? {
+        return Ok(None);
+    }
+    isolation::check_segments(instance)?;
+    if let Some(bound) = bound {
+        isolation::probe(instance, &config, bound.max(MIN_OPEN_BOUND))?;
+    }
+    Ok(Some(config))
+}
+
+fn boxed(e: impl std::error::Error + Send + Sync + 'static) -> TransportError {
+    Box::new(e)
+}
+
 impl PlantConnection {
     /// Connect to the plant instance `instance`. A plant that is not (yet) running is waited
     /// for up to `opts.connect_timeout`, so controller and plant can start in either order.
     pub fn connect(instance: &str, opts: &ConnectOptions) -> Result<Self, ConnectError> {
         let deadline = Instant::now() + opts.connect_timeout;
+        let root = opts.root_path.as_deref();
+        let mut probed = false;
         loop {
-            match Self::connect_once(instance, opts, deadline) {
+            let bound = (!probed).then(|| deadline.saturating_duration_since(Instant::now()));
+            let attempt = match guard_instance(root, instance, bound)? {
+                None => Err(ConnectError::PlantNotRunning {
+                    instance: instance.to_string(),
+                }),
+                Some(config) => {
+                    probed = true;
+                    Self::connect_once(instance, &config, opts, deadline)
+                }
+            };
+            match attempt {
                 Err(ConnectError::PlantNotRunning { .. }) if Instant::now() < deadline => {
                     std::thread::sleep(Duration::from_millis(20));
                 }
@@ -85,55 +145,83 @@ impl PlantConnection {
 
     fn connect_once(
         instance: &str,
+        config: &iceoryx2::config::Config,
         opts: &ConnectOptions,
         deadline: Instant,
     ) -> Result<Self, ConnectError> {
-        let config = wire::instance_config(instance)?;
         let inst = instance.to_string();
-        let transport = |what: &'static str, e: &dyn std::fmt::Debug| ConnectError::Transport {
+        let transport = |what: &'static str, source: TransportError| ConnectError::Transport {
             instance: inst.clone(),
             what,
-            detail: format!("{e:?}"),
+            source,
         };
-        let node = NodeBuilder::new()
-            .config(&config)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Ipc>()
-            .map_err(|e| transport("node creation", &e))?;
-        let open_err = |e: PublishSubscribeOpenError| match e {
-            PublishSubscribeOpenError::DoesNotExist => ConnectError::PlantNotRunning {
-                instance: inst.clone(),
-            },
-            PublishSubscribeOpenError::IncompatibleTypes
-            | PublishSubscribeOpenError::VersionMismatch
-            | PublishSubscribeOpenError::InvalidTypeDefinition => ConnectError::ProtocolMismatch {
-                instance: inst.clone(),
-                detail: format!("{e:?}: the plant speaks another protocol version"),
-            },
-            other => transport("opening a service", &other),
+        let node = isolation::create_node(instance, config)
+            .map_err(|e| transport("creating the node", boxed(e)))?;
+        let open_err = |service: &'static str| {
+            let inst = inst.clone();
+            move |e: PublishSubscribeOpenError| match e {
+                PublishSubscribeOpenError::DoesNotExist => {
+                    ConnectError::PlantNotRunning { instance: inst }
+                }
+                PublishSubscribeOpenError::IncompatibleTypes
+                | PublishSubscribeOpenError::VersionMismatch
+                | PublishSubscribeOpenError::InvalidTypeDefinition
+                | PublishSubscribeOpenError::UnableToAcquireTypeDefinition
+                | PublishSubscribeOpenError::IncompatibleMessagingPattern
+                | PublishSubscribeOpenError::ServiceInCorruptedState => {
+                    ConnectError::IncompatibleService {
+                        instance: inst,
+                        service,
+                        source: boxed(e),
+                    }
+                }
+                other => ConnectError::Transport {
+                    instance: inst,
+                    what: "opening a service",
+                    source: boxed(other),
+                },
+            }
         };
-        let event_err = |e: EventOpenError| match e {
-            EventOpenError::DoesNotExist => ConnectError::PlantNotRunning {
-                instance: inst.clone(),
-            },
-            other => transport("opening an event", &other),
+        let event_err = |service: &'static str| {
+            let inst = inst.clone();
+            move |e: EventOpenError| match e {
+                EventOpenError::DoesNotExist => ConnectError::PlantNotRunning { instance: inst },
+                EventOpenError::VersionMismatch
+                | EventOpenError::IncompatibleMessagingPattern
+                | EventOpenError::ServiceInCorruptedState => ConnectError::IncompatibleService {
+                    instance: inst,
+                    service,
+                    source: boxed(e),
+                },
+                other => ConnectError::Transport {
+                    instance: inst,
+                    what: "opening an event",
+                    source: boxed(other),
+                },
+            }
+        };
+        let not_plant = |source: QosMismatch| ConnectError::NotAPlantService {
+            instance: inst.clone(),
+            source,
         };
 
         let info_service = node
             .service_builder(&service_name_of(service_name::INFO))
             .publish_subscribe::<PlantInfo>()
             .open()
-            .map_err(open_err)?;
+            .map_err(open_err(service_name::INFO))?;
+        qos::check_info(info_service.static_config()).map_err(not_plant)?;
         let state_service = node
             .service_builder(&service_name_of(service_name::STATE))
             .publish_subscribe::<PlantState>()
             .open()
-            .map_err(open_err)?;
+            .map_err(open_err(service_name::STATE))?;
+        qos::check_state(state_service.static_config()).map_err(not_plant)?;
         let state_event = node
             .service_builder(&service_name_of(service_name::STATE))
             .event()
             .open()
-            .map_err(event_err)?;
+            .map_err(event_err(service_name::STATE))?;
 
         // The command publisher first: a second controller must be refused before it touches
         // anything else.
@@ -144,45 +232,75 @@ impl PlantConnection {
                     .service_builder(&service_name_of(service_name::COMMAND))
                     .publish_subscribe::<ControllerCommand>()
                     .open()
-                    .map_err(open_err)?;
-                let publisher = service.publisher_builder().create().map_err(|e| match e {
+                    .map_err(open_err(service_name::COMMAND))?;
+                // Only a service with exactly one publisher slot keeps a second controller out.
+                qos::check_command(service.static_config()).map_err(not_plant)?;
+                let create = || service.publisher_builder().create();
+                let publisher = match create() {
+                    // A SIGKILLed controller's publisher counts until its node is cleaned up.
+                    Err(PublisherCreateError::ExceedsMaxSupportedPublishers)
+                        if clean_dead_nodes(config) > 0 =>
+                    {
+                        create()
+                    }
+                    other => other,
+                }
+                .map_err(|e| match e {
                     PublisherCreateError::ExceedsMaxSupportedPublishers => {
                         ConnectError::AlreadyControlled {
                             instance: inst.clone(),
+                            holders: isolation::describe_nodes(&isolation::live_nodes(config)),
                         }
                     }
-                    other => transport("creating the command publisher", &other),
+                    other => transport("creating the command publisher", boxed(other)),
                 })?;
                 let notifier = node
                     .service_builder(&service_name_of(service_name::COMMAND))
                     .event()
                     .open()
-                    .map_err(event_err)?
+                    .map_err(event_err(service_name::COMMAND))?
                     .notifier_builder()
                     .create()
-                    .map_err(|e| transport("creating the command notifier", &e))?;
+                    .map_err(|e| transport("creating the command notifier", boxed(e)))?;
                 Some((publisher, notifier))
             }
         };
 
+        let too_many = |service: &'static str| ConnectError::TooManyReaders {
+            instance: inst.clone(),
+            service,
+        };
         let info_sub = info_service
             .subscriber_builder()
             .create()
-            .map_err(|e| transport("creating the info subscriber", &e))?;
+            .map_err(|e| match e {
+                SubscriberCreateError::ExceedsMaxSupportedSubscribers => {
+                    too_many(service_name::INFO)
+                }
+                other => transport("creating the info subscriber", boxed(other)),
+            })?;
         let state = state_service
             .subscriber_builder()
             .create()
-            .map_err(|e| transport("creating the state subscriber", &e))?;
+            .map_err(|e| match e {
+                SubscriberCreateError::ExceedsMaxSupportedSubscribers => {
+                    too_many(service_name::STATE)
+                }
+                other => transport("creating the state subscriber", boxed(other)),
+            })?;
         let state_event = state_event
             .listener_builder()
             .create()
-            .map_err(|e| transport("creating the state listener", &e))?;
+            .map_err(|e| match e {
+                ListenerCreateError::ExceedsMaxSupportedListeners => too_many(service_name::STATE),
+                other => transport("creating the state listener", boxed(other)),
+            })?;
 
         let info = loop {
             match info_sub.receive() {
                 Ok(Some(sample)) => break *sample,
                 Ok(None) => {}
-                Err(e) => return Err(transport("receiving the plant information", &e)),
+                Err(e) => return Err(transport("receiving the plant information", boxed(e))),
             }
             if Instant::now() >= deadline {
                 return Err(ConnectError::NoPlantInfo {
@@ -245,21 +363,24 @@ impl PlantConnection {
                 Err(e) => {
                     return Err(ReceiveError::Transport {
                         instance: self.instance.clone(),
-                        detail: format!("{e:?}"),
+                        what: "receiving a state",
+                        source: boxed(e),
                     })
                 }
             }
         }
     }
 
-    /// Wait for the next state for at most `timeout`; `PlantGone` when none comes.
+    /// Wait for the next state for at most `timeout`; `PlantGone` when none comes. The queue is
+    /// polled once more after the timeout expired: a controller that was itself stopped (SIGSTOP,
+    /// a debugger) past its timeout finds the states the plant published meanwhile.
     pub fn receive(&self, timeout: Duration) -> Result<PlantState, ReceiveError> {
         let start = Instant::now();
         loop {
+            let waited = start.elapsed();
             if let Some(s) = self.try_receive()? {
                 return Ok(s);
             }
-            let waited = start.elapsed();
             if waited >= timeout {
                 return Err(ReceiveError::PlantGone {
                     instance: self.instance.clone(),
@@ -273,7 +394,8 @@ impl PlantConnection {
                     crate::event_wait::wait_for_event(&self.state_event, left).map_err(|e| {
                         ReceiveError::Transport {
                             instance: self.instance.clone(),
-                            detail: format!("{e:?}"),
+                            what: "waiting on the state event",
+                            source: boxed(e),
                         }
                     })?;
                 }
@@ -292,17 +414,22 @@ impl PlantConnection {
         if cmd.send_monotonic_ns == 0 {
             cmd.send_monotonic_ns = monotonic_ns();
         }
-        let transport = |e: &dyn std::fmt::Debug| SendError::Transport {
+        let transport = |what, source| SendError::Transport {
             instance: self.instance.clone(),
-            detail: format!("{e:?}"),
+            what,
+            source,
         };
-        let sample = publisher.loan_uninit().map_err(|e| transport(&e))?;
+        let sample = publisher
+            .loan_uninit()
+            .map_err(|e| transport("loaning a command", boxed(e)))?;
         sample
             .write_payload(cmd)
             .send()
-            .map_err(|e| transport(&e))?;
+            .map_err(|e| transport("sending a command", boxed(e)))?;
         if self.wait == WaitMode::Event {
-            notifier.notify().map_err(|e| transport(&e))?;
+            notifier
+                .notify()
+                .map_err(|e| transport("notifying the command event", boxed(e)))?;
         }
         Ok(())
     }

@@ -1,16 +1,25 @@
-//! Errors a controller author can act on, one enum per operation.
+//! Errors a controller author can act on, one enum per operation. iceoryx2's own error is kept
+//! as the `source` of each variant that wraps one.
 
-use crate::wire::InvalidInstanceName;
+use crate::isolation::qos::QosMismatch;
+use crate::isolation::InstanceCheckError;
+use crate::wire::LocationError;
 use std::time::Duration;
+
+/// An iceoryx2 error kept as the source of ours.
+pub type TransportError = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 /// Why [`crate::PlantConnection::connect`] failed.
 #[derive(Debug, thiserror::Error)]
 pub enum ConnectError {
-    /// The instance name is not valid.
+    /// The instance name or root path is not valid.
     #[error(transparent)]
-    InvalidInstance(#[from] InvalidInstanceName),
+    Location(#[from] LocationError),
+    /// The instance's root path or shared memory is not safe to use, or opening it hung.
+    #[error(transparent)]
+    Unsafe(#[from] InstanceCheckError),
     /// No plant serves this instance (start `crane-plant serve --instance NAME` first).
-    #[error("no plant is running on instance {instance:?} (start `crane-plant serve --instance {instance}`)")]
+    #[error("no plant is running on instance {instance:?} (start `crane-plant serve --instance {instance}`, with the same --root-path / CRANE_HIL_ROOT if you set one)")]
     PlantNotRunning {
         /// Instance name.
         instance: String,
@@ -23,11 +32,41 @@ pub enum ConnectError {
         /// What differs.
         detail: String,
     },
+    /// A service cannot be opened: another protocol or iceoryx2 version, or a corrupt segment.
+    #[error("service {service:?} of instance {instance:?} cannot be opened: it was created by another protocol or iceoryx2 version, or its shared memory is corrupt; stop the plant and its clients, remove the instance's files and start the plant again")]
+    IncompatibleService {
+        /// Instance name.
+        instance: String,
+        /// Service name.
+        service: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: TransportError,
+    },
+    /// A service has settings no plant of this version creates: something else created it.
+    #[error("instance {instance:?} has a service that no crane-plant of this version created (a process that is not the plant created it first: stop that process and restart the plant)")]
+    NotAPlantService {
+        /// Instance name.
+        instance: String,
+        /// The setting that differs.
+        #[source]
+        source: QosMismatch,
+    },
     /// Another controller already commands this instance.
-    #[error("instance {instance:?} is already controlled by another controller; only one may command a plant")]
+    #[error("instance {instance:?} is already controlled by another controller ({holders}); only one may command a plant: stop it, or connect as an observer")]
     AlreadyControlled {
         /// Instance name.
         instance: String,
+        /// Live processes on the instance.
+        holders: String,
+    },
+    /// The instance has as many readers of a service as the contract allows.
+    #[error("instance {instance:?} has already the maximum number of readers of {service:?}; close a monitor or recorder and connect again")]
+    TooManyReaders {
+        /// Instance name.
+        instance: String,
+        /// Service name.
+        service: &'static str,
     },
     /// The services exist but the plant published no information in time.
     #[error("plant on instance {instance:?} published no plant information within {waited:?} (is it starting or hung?)")]
@@ -38,14 +77,15 @@ pub enum ConnectError {
         waited: Duration,
     },
     /// Any other iceoryx2 failure.
-    #[error("iceoryx2 failure on instance {instance:?} while {what}: {detail}")]
+    #[error("iceoryx2 failure on instance {instance:?} while {what}")]
     Transport {
         /// Instance name.
         instance: String,
         /// What was being done.
         what: &'static str,
         /// iceoryx2's error.
-        detail: String,
+        #[source]
+        source: TransportError,
     },
 }
 
@@ -61,12 +101,15 @@ pub enum ReceiveError {
         waited: Duration,
     },
     /// An iceoryx2 failure.
-    #[error("iceoryx2 failure on instance {instance:?} while receiving: {detail}")]
+    #[error("iceoryx2 failure on instance {instance:?} while {what}")]
     Transport {
         /// Instance name.
         instance: String,
+        /// What was being done.
+        what: &'static str,
         /// iceoryx2's error.
-        detail: String,
+        #[source]
+        source: TransportError,
     },
 }
 
@@ -80,12 +123,15 @@ pub enum SendError {
         instance: String,
     },
     /// An iceoryx2 failure.
-    #[error("iceoryx2 failure on instance {instance:?} while sending: {detail}")]
+    #[error("iceoryx2 failure on instance {instance:?} while {what}")]
     Transport {
         /// Instance name.
         instance: String,
+        /// What was being done.
+        what: &'static str,
         /// iceoryx2's error.
-        detail: String,
+        #[source]
+        source: TransportError,
     },
 }
 

@@ -1,25 +1,52 @@
 //! The plant's control service from a test script or tool: pause, resume, reset, and fault
 //! injection now or at a simulated time.
 
-use crate::connection::service_name_of;
+use crate::connection::{guard_instance, service_name_of};
+use crate::error::TransportError;
+use crate::isolation::qos::{self, QosMismatch};
+use crate::isolation::{self, InstanceCheckError};
 use crate::wire::control::{control_kind as kind, control_status};
 use crate::wire::{self, service_name, ControlRequest, ControlResponse};
 use iceoryx2::port::client::Client;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::request_response::RequestResponseOpenError;
+use iceoryx2::service::port_factory::client::ClientCreateError;
+use iceoryx2::service::port_factory::PortFactory;
+use std::path::Path;
 use std::time::{Duration, Instant};
+
+/// How long opening the control service may take before it counts as hung.
+pub const CONNECT_BOUND: Duration = Duration::from_secs(2);
 
 type Ipc = ipc::Service;
 
 /// Why a control request failed.
 #[derive(Debug, thiserror::Error)]
 pub enum ControlError {
-    /// The instance name is invalid.
+    /// The instance name or root path is invalid.
     #[error(transparent)]
-    InvalidInstance(#[from] wire::InvalidInstanceName),
+    Location(#[from] wire::LocationError),
+    /// The instance's root path or shared memory is not safe to use, or opening it hung.
+    #[error(transparent)]
+    Unsafe(#[from] InstanceCheckError),
     /// No plant serves this instance.
-    #[error("no plant is running on instance {instance:?}")]
+    #[error("no plant is running on instance {instance:?} (check --instance, and --root-path / CRANE_HIL_ROOT if the plant uses one)")]
     PlantNotRunning {
+        /// Instance name.
+        instance: String,
+    },
+    /// The control service was created by something that is not a plant of this version.
+    #[error("instance {instance:?} has a control service that no crane-plant of this version created (stop the process that created it and restart the plant)")]
+    NotAPlantService {
+        /// Instance name.
+        instance: String,
+        /// The setting that differs.
+        #[source]
+        source: QosMismatch,
+    },
+    /// As many control clients as the contract allows are connected.
+    #[error("instance {instance:?} has already the maximum number of control clients; end one and try again")]
+    TooManyClients {
         /// Instance name.
         instance: String,
     },
@@ -42,12 +69,15 @@ pub enum ControlError {
         waited: Duration,
     },
     /// Any other iceoryx2 failure.
-    #[error("iceoryx2 failure on instance {instance:?}: {detail}")]
+    #[error("iceoryx2 failure on instance {instance:?} while {what}")]
     Transport {
         /// Instance name.
         instance: String,
+        /// What was being done.
+        what: &'static str,
         /// iceoryx2's error.
-        detail: String,
+        #[source]
+        source: TransportError,
     },
 }
 
@@ -69,33 +99,47 @@ pub struct PlantControl {
 }
 
 impl PlantControl {
-    /// Connect to the control service of `instance`.
+    /// Connect to the control service of `instance` under the default root path.
     pub fn connect(instance: &str) -> Result<Self, ControlError> {
-        let config = wire::instance_config(instance)?;
+        Self::connect_in(None, instance)
+    }
+
+    /// Connect to the control service of `instance` under `root_dir(root)`; opening is bounded
+    /// by [`CONNECT_BOUND`]. Only opens: a missing service is `PlantNotRunning`.
+    pub fn connect_in(root: Option<&Path>, instance: &str) -> Result<Self, ControlError> {
         let inst = instance.to_string();
-        let transport = |e: &dyn std::fmt::Debug| ControlError::Transport {
+        let not_running = || ControlError::PlantNotRunning {
             instance: inst.clone(),
-            detail: format!("{e:?}"),
         };
-        let node = NodeBuilder::new()
-            .config(&config)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Ipc>()
-            .map_err(|e| transport(&e))?;
+        let config =
+            guard_instance(root, instance, Some(CONNECT_BOUND))?.ok_or_else(not_running)?;
+        let transport = |what, source| ControlError::Transport {
+            instance: inst.clone(),
+            what,
+            source,
+        };
+        let node = isolation::create_node(instance, &config)
+            .map_err(|e| transport("creating the node", Box::new(e)))?;
         let service = node
             .service_builder(&service_name_of(service_name::CONTROL))
             .request_response::<ControlRequest, ControlResponse>()
             .open()
             .map_err(|e| match e {
-                RequestResponseOpenError::DoesNotExist => ControlError::PlantNotRunning {
-                    instance: inst.clone(),
-                },
-                other => transport(&other),
+                RequestResponseOpenError::DoesNotExist => not_running(),
+                other => transport("opening the control service", Box::new(other)),
             })?;
-        let client = service
-            .client_builder()
-            .create()
-            .map_err(|e| transport(&e))?;
+        qos::check_control(service.static_config()).map_err(|source| {
+            ControlError::NotAPlantService {
+                instance: inst.clone(),
+                source,
+            }
+        })?;
+        let client = service.client_builder().create().map_err(|e| match e {
+            ClientCreateError::ExceedsMaxSupportedClients => ControlError::TooManyClients {
+                instance: inst.clone(),
+            },
+            other => transport("creating the control client", Box::new(other)),
+        })?;
         Ok(Self {
             instance: inst,
             client,
@@ -110,14 +154,21 @@ impl PlantControl {
         r: &ControlRequest,
         timeout: Duration,
     ) -> Result<ControlResponse, ControlError> {
-        let transport = |e: &dyn std::fmt::Debug| ControlError::Transport {
+        let transport = |what, source| ControlError::Transport {
             instance: self.instance.clone(),
-            detail: format!("{e:?}"),
+            what,
+            source,
         };
-        let pending = self.client.send_copy(*r).map_err(|e| transport(&e))?;
+        let pending = self
+            .client
+            .send_copy(*r)
+            .map_err(|e| transport("sending a request", Box::new(e)))?;
         let start = Instant::now();
         loop {
-            if let Some(resp) = pending.receive().map_err(|e| transport(&e))? {
+            if let Some(resp) = pending
+                .receive()
+                .map_err(|e| transport("receiving the answer", Box::new(e)))?
+            {
                 let resp = *resp;
                 if resp.status != control_status::ACCEPTED {
                     return Err(ControlError::Refused {

@@ -48,6 +48,7 @@ pub mod controller;
 pub mod error;
 pub mod event_wait;
 pub mod fault_injection;
+pub mod isolation;
 pub mod prelude;
 pub mod wire;
 

@@ -19,6 +19,7 @@ use crane_controller_sdk::wire::control::{
     control_kind, control_status, crane_injected, drive_id, injected,
 };
 use crane_controller_sdk::wire::controller_to_plant::drive_flags;
+use crane_controller_sdk::wire::location;
 use crane_controller_sdk::wire::plant_to_controller::{command_flags, fault, plant_flags, status};
 use crane_controller_sdk::wire::{
     self, clock_mode, qos, service_name, wait_mode, ControlRequest, ControlResponse,
@@ -245,7 +246,10 @@ fn code_constants() -> Vec<(&'static str, Value)> {
     vec![
         ("wire::PROTOCOL_VERSION", int(wire::PROTOCOL_VERSION)),
         ("wire::DEFAULT_INSTANCE", text(wire::DEFAULT_INSTANCE)),
-        ("wire::ROOT_DIR", text(wire::ROOT_DIR)),
+        ("wire::ROOT_ENV", text(wire::ROOT_ENV)),
+        ("location::RUNTIME_DIR_ENV", text(location::RUNTIME_DIR_ENV)),
+        ("location::RUNTIME_SUBDIR", text(location::RUNTIME_SUBDIR)),
+        ("location::TMP_ROOT_PREFIX", text(location::TMP_ROOT_PREFIX)),
         ("service_name::STATE", text(service_name::STATE)),
         ("service_name::COMMAND", text(service_name::COMMAND)),
         ("service_name::INFO", text(service_name::INFO)),
@@ -263,7 +267,12 @@ fn code_constants() -> Vec<(&'static str, Value)> {
             n(qos::COMMAND_MAX_SUBSCRIBERS),
         ),
         ("qos::COMMAND_BUFFER", n(qos::COMMAND_BUFFER)),
+        ("qos::COMMAND_HISTORY", n(qos::COMMAND_HISTORY)),
+        ("qos::INFO_MAX_PUBLISHERS", n(qos::INFO_MAX_PUBLISHERS)),
         ("qos::INFO_MAX_SUBSCRIBERS", n(qos::INFO_MAX_SUBSCRIBERS)),
+        ("qos::INFO_HISTORY", n(qos::INFO_HISTORY)),
+        ("qos::INFO_BUFFER", n(qos::INFO_BUFFER)),
+        ("qos::CONTROL_MAX_SERVERS", n(qos::CONTROL_MAX_SERVERS)),
         ("qos::CONTROL_MAX_CLIENTS", n(qos::CONTROL_MAX_CLIENTS)),
         ("qos::EVENT_MAX_NOTIFIERS", n(qos::EVENT_MAX_NOTIFIERS)),
         ("qos::EVENT_MAX_LISTENERS", n(qos::EVENT_MAX_LISTENERS)),

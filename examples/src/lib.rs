@@ -15,6 +15,10 @@ pub struct CommonArgs {
     /// Plant instance to connect to.
     #[arg(long, default_value = crane_controller_sdk::wire::DEFAULT_INSTANCE)]
     pub instance: String,
+    /// Root directory of the instances (default: $CRANE_HIL_ROOT, else
+    /// $XDG_RUNTIME_DIR/crane-hil, else /tmp/crane-hil-<uid>); the plant's must be the same.
+    #[arg(long, value_name = "DIR")]
+    pub root_path: Option<std::path::PathBuf>,
     /// Stop after this simulated time [s] (default: until Ctrl-C or the plant stops).
     #[arg(long)]
     pub until: Option<f64>,
@@ -40,6 +44,7 @@ impl CommonArgs {
         o.max_periods = self.periods;
         o.state_timeout = Duration::from_millis(self.state_timeout_ms);
         o.connect.connect_timeout = Duration::from_millis(self.connect_timeout_ms);
+        o.connect.root_path = self.root_path.clone();
         o
     }
 }

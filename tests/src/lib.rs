@@ -159,6 +159,7 @@ impl Instance {
             let opts = ConnectOptions {
                 role,
                 connect_timeout: Duration::from_millis(500),
+                root_path: None,
             };
             match PlantConnection::connect(&self.name, &opts) {
                 Ok(c) => return c,

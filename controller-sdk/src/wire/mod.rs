@@ -4,16 +4,19 @@
 
 pub mod control;
 pub mod controller_to_plant;
+pub mod location;
 pub mod plant_info;
 pub mod plant_to_controller;
 
 pub use control::{ControlRequest, ControlResponse};
 pub use controller_to_plant::{ControllerCommand, DriveCommand};
+pub use location::{
+    check_instance_name, instance_config, instance_config_in, instance_prefix, instance_root,
+    instance_root_in, instance_shm_files, remove_instance_files, remove_instance_files_in,
+    root_dir, InvalidInstanceName, LocationError, ROOT_ENV,
+};
 pub use plant_info::{CraneInfo, DriveInfo, PlantInfo};
 pub use plant_to_controller::{CraneState, DriveState, PlantState, TimingCounters};
-
-use iceoryx2::config::Config;
-use iceoryx2::prelude::{FileName, Path, SemanticString};
 
 /// Version of this contract. Any change of a payload's layout or meaning bumps it (and the
 /// `.vN` suffix of the changed type names).
@@ -49,8 +52,8 @@ pub mod service_name {
     pub const CONTROL: &str = "crane/control";
 }
 
-/// Quality of service of the services (the plant creates them with these values; openers ask
-/// for no more).
+/// Quality of service of the services. The plant creates them with exactly these values and
+/// refuses to serve services somebody else created with other ones; openers ask for no more.
 pub mod qos {
     /// State: one publisher (the plant).
     pub const STATE_MAX_PUBLISHERS: usize = 1;
@@ -66,8 +69,18 @@ pub mod qos {
     pub const COMMAND_MAX_SUBSCRIBERS: usize = 2;
     /// Command: samples buffered at the plant (oldest overwritten).
     pub const COMMAND_BUFFER: usize = 8;
+    /// Command: no history (a command answers one state).
+    pub const COMMAND_HISTORY: usize = 0;
+    /// Info: one publisher (the plant).
+    pub const INFO_MAX_PUBLISHERS: usize = 1;
     /// Info: any number of readers up to this.
     pub const INFO_MAX_SUBSCRIBERS: usize = 16;
+    /// Info: a late subscriber gets the information.
+    pub const INFO_HISTORY: usize = 1;
+    /// Info: samples buffered per subscriber.
+    pub const INFO_BUFFER: usize = 1;
+    /// Control: one server (the plant).
+    pub const CONTROL_MAX_SERVERS: usize = 1;
     /// Control: clients (test scripts, the CLI) at once.
     pub const CONTROL_MAX_CLIENTS: usize = 8;
     /// Event services: notifiers per event.
@@ -78,83 +91,6 @@ pub mod qos {
 
 /// The default instance name.
 pub const DEFAULT_INSTANCE: &str = "default";
-
-/// Directory under which each instance keeps its iceoryx2 static files.
-pub const ROOT_DIR: &str = "/tmp/crane-hil";
-
-/// Why an instance name is not usable.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error(
-    "instance name {name:?} is invalid: use 1 to 40 characters from A-Z, a-z, 0-9, '-' and '_'"
-)]
-pub struct InvalidInstanceName {
-    /// The name given.
-    pub name: String,
-}
-
-/// Check an instance name.
-pub fn check_instance_name(name: &str) -> Result<(), InvalidInstanceName> {
-    let ok = !name.is_empty()
-        && name.len() <= 40
-        && name
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
-    if ok {
-        Ok(())
-    } else {
-        Err(InvalidInstanceName {
-            name: name.to_string(),
-        })
-    }
-}
-
-/// Shared-memory file prefix of an instance: files appear as `/dev/shm/<prefix>*`. It ends
-/// with `.`, which names cannot contain, so one instance's prefix never matches another's
-/// (`crane_a.` vs `crane_a_b.`).
-pub fn instance_prefix(name: &str) -> String {
-    format!("crane_{name}.")
-}
-
-/// Root path of an instance's iceoryx2 static files (with trailing `/`).
-pub fn instance_root(name: &str) -> String {
-    format!("{ROOT_DIR}/{name}/")
-}
-
-/// The iceoryx2 configuration of an instance: its own prefix and root path, so that several
-/// plants (and parallel test runs) on one machine never meet.
-pub fn instance_config(name: &str) -> Result<Config, InvalidInstanceName> {
-    check_instance_name(name)?;
-    let bad = || InvalidInstanceName {
-        name: name.to_string(),
-    };
-    let mut config = Config::default();
-    config.global.prefix = FileName::new(instance_prefix(name).as_bytes()).map_err(|_| bad())?;
-    let root = Path::new(instance_root(name).as_bytes()).map_err(|_| bad())?;
-    config.global.set_root_path(&root);
-    Ok(config)
-}
-
-/// Remove every shared-memory segment and static file of an instance (after its processes have
-/// ended). Returns how many entries were removed.
-pub fn remove_instance_files(name: &str) -> std::io::Result<usize> {
-    check_instance_name(name)
-        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
-    let prefix = instance_prefix(name);
-    let mut removed = 0;
-    for entry in std::fs::read_dir("/dev/shm")?.flatten() {
-        if entry.file_name().to_string_lossy().starts_with(&prefix) {
-            if std::fs::remove_file(entry.path()).is_ok() {
-                removed += 1;
-            }
-        }
-    }
-    let root = std::path::PathBuf::from(instance_root(name));
-    if root.exists() {
-        std::fs::remove_dir_all(&root)?;
-        removed += 1;
-    }
-    Ok(removed)
-}
 
 #[cfg(test)]
 mod tests {
@@ -193,5 +129,25 @@ mod tests {
         let b = instance_config("b").unwrap();
         assert_ne!(a.global.prefix, b.global.prefix);
         assert_ne!(a.global.root_path(), b.global.root_path());
+    }
+
+    #[test]
+    fn locations_are_per_user_and_follow_the_explicit_root() {
+        let uid = crate::clock::effective_uid();
+        assert_eq!(instance_prefix("x"), format!("crane_{uid}_x."));
+        let root = std::path::Path::new("/somewhere/r/");
+        assert_eq!(instance_root_in(Some(root), "x"), "/somewhere/r/x/");
+        assert_eq!(root_dir(Some(root)), root);
+        let c = instance_config_in(Some(root), "x").unwrap();
+        let path = c.global.root_path();
+        assert_eq!(
+            iceoryx2::prelude::SemanticString::as_bytes(path),
+            b"/somewhere/r/x/"
+        );
+        let relative = std::path::Path::new("rel");
+        assert!(matches!(
+            instance_config_in(Some(relative), "x"),
+            Err(LocationError::InvalidRoot { .. })
+        ));
     }
 }

@@ -25,6 +25,8 @@ pub struct Args {
     /// Pace the plant on the wall clock (`serve --clock realtime`) instead of lockstep.
     #[arg(long)]
     realtime: bool,
+    #[command(flatten)]
+    root: super::root::RootArgs,
 }
 
 struct Reaped(Child, &'static str);
@@ -73,14 +75,19 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if a.realtime {
         plant_cmd.args(["--clock", "realtime"]);
     }
+    let mut ctrl_cmd = Command::new(&controller);
+    ctrl_cmd.args(["--instance", &instance]);
+    if let Some(root) = a.root.get() {
+        plant_cmd.arg("--root-path").arg(root);
+        ctrl_cmd.arg("--root-path").arg(root);
+    }
     println!(
         "demo: plant on instance {instance:?} + vf-controller, {} s of slewing and trolley travel",
         a.duration
     );
     let mut plant = Reaped(plant_cmd.spawn()?, "plant");
     let mut ctrl = Reaped(
-        Command::new(&controller)
-            .args(["--instance", &instance])
+        ctrl_cmd
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()?,
@@ -92,6 +99,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         &ConnectOptions {
             role: Role::Observer,
             connect_timeout: Duration::from_secs(10),
+            root_path: a.root.root_path.clone(),
         },
     )?;
     let bar = ProgressBar::with_draw_target(
@@ -145,7 +153,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         o.read_to_string(&mut out)?;
     }
     let cstatus = wait_for(&mut ctrl, Duration::from_secs(10))?;
-    let _ = wire::remove_instance_files(&instance);
+    let _ = wire::remove_instance_files_in(a.root.get(), &instance);
     let _ = std::fs::remove_file(&report);
     print!("{out}");
     anyhow::ensure!(status.success(), "the plant failed: {status}");

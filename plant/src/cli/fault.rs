@@ -9,6 +9,8 @@ pub struct Args {
     /// Plant instance.
     #[arg(long, default_value = crane_controller_sdk::wire::DEFAULT_INSTANCE, global = true)]
     instance: String,
+    #[command(flatten)]
+    root: super::root::RootArgs,
     /// Apply at this simulated time [s] (default: at the next control period).
     #[arg(long, global = true)]
     at: Option<f64>,
@@ -111,7 +113,7 @@ enum What {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let c = PlantControl::connect(&a.instance)?;
+    let c = PlantControl::connect_in(a.root.get(), &a.instance)?;
     let at = a.at;
     let r = match a.what {
         What::Pause => c.pause()?,

@@ -10,6 +10,7 @@ mod params;
 mod plot;
 mod replay;
 mod report;
+mod root;
 mod serve;
 mod simulate;
 

@@ -13,6 +13,8 @@ pub struct Args {
     /// Instance to watch.
     #[arg(long, default_value = crane_controller_sdk::wire::DEFAULT_INSTANCE)]
     instance: String,
+    #[command(flatten)]
+    root: super::root::RootArgs,
     /// Refresh interval [ms].
     #[arg(long, default_value_t = 250)]
     interval_ms: u64,
@@ -91,6 +93,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let opts = ConnectOptions {
         role: Role::Observer,
         connect_timeout: Duration::from_millis(a.connect_timeout_ms),
+        root_path: a.root.root_path.clone(),
     };
     let conn = PlantConnection::connect(&a.instance, &opts)?;
     let stop = crane_controller_sdk::controller::stop_flag();

@@ -9,9 +9,12 @@ use std::time::Duration;
 /// Arguments of `serve`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Instance name: its own iceoryx2 prefix and root path (/tmp/crane-hil/NAME).
+    /// Instance name: its own iceoryx2 prefix (crane_UID_NAME.) and directory below the root
+    /// path (ROOT/NAME/).
     #[arg(long, default_value = crane_controller_sdk::wire::DEFAULT_INSTANCE)]
     instance: String,
+    #[command(flatten)]
+    root: super::root::RootArgs,
     /// lockstep: wait for each command (deterministic); realtime: wall-clock paced.
     #[arg(long, value_enum, default_value_t = ClockKind::Lockstep)]
     clock: ClockKind,
@@ -58,6 +61,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
          real-time loop must not block"
     );
     let mut opts = ServeOptions::new(&a.instance);
+    opts.root_path = a.root.root_path.clone();
     opts.clock = a.clock;
     opts.wait = a.wait;
     opts.duration_s = a.duration;

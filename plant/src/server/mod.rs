@@ -44,6 +44,8 @@ pub enum WaitKind {
 pub struct ServeOptions {
     /// Instance name.
     pub instance: String,
+    /// Root directory of the instances; `None` follows `wire::root_dir`.
+    pub root_path: Option<PathBuf>,
     /// Clock mode.
     pub clock: ClockKind,
     /// Wait mode.
@@ -67,6 +69,7 @@ impl ServeOptions {
     pub fn new(instance: &str) -> Self {
         Self {
             instance: instance.to_string(),
+            root_path: None,
             clock: ClockKind::Lockstep,
             wait: WaitKind::Spin,
             duration_s: None,
@@ -229,7 +232,12 @@ pub fn serve(
         WaitKind::Event => wait_mode::EVENT,
     };
     let info = wire_map::plant_info(params, clock, wait, opts.command_timeout.as_secs_f64());
-    let ports = PlantPorts::open(&opts.instance, &info, opts.wait == WaitKind::Event)?;
+    let ports = PlantPorts::open_in(
+        opts.root_path.as_deref(),
+        &opts.instance,
+        &info,
+        opts.wait == WaitKind::Event,
+    )?;
     let trace = opts
         .trace
         .as_deref()

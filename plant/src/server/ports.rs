@@ -1,9 +1,19 @@
-//! The plant's iceoryx2 ports of one instance: created at start (stale resources of a crashed
-//! earlier run removed first), released on drop.
+//! The plant's iceoryx2 ports of one instance: created at start, released on drop.
+//!
+//! Taking an instance: the root path must be this user's and private; an exclusive lock on
+//! `<root>/<instance>.lock` keeps a second plant out whatever the services say; shared memory
+//! of another user is refused; when no live process is left on the instance its leftovers (of
+//! crashed runs, possibly corrupt) are removed; opening is first tried on a helper thread with a
+//! deadline; and every service must have exactly the contract's QoS ([`wire::qos`]): a service
+//! somebody else created first with other settings (open only checks minimums) is refused, with
+//! the live processes named. A refused start never touches those services.
 
+use crane_controller_sdk::error::TransportError;
+use crane_controller_sdk::isolation::qos::{self, QosMismatch};
+use crane_controller_sdk::isolation::{self, InstanceCheckError};
 use crane_controller_sdk::wire::{
-    self, qos, service_name, ControlRequest, ControlResponse, ControllerCommand, PlantInfo,
-    PlantState,
+    self, qos as contract, service_name, ControlRequest, ControlResponse, ControllerCommand,
+    PlantInfo, PlantState,
 };
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -12,39 +22,85 @@ use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
+use iceoryx2::service::builder::request_response::{
+    RequestResponseOpenError, RequestResponseOpenOrCreateError,
+};
+use iceoryx2::service::port_factory::PortFactory;
+use std::fs::File;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 type Ipc = ipc::Service;
 
+/// How long taking the instance may take before it counts as hung.
+pub const OPEN_BOUND: Duration = Duration::from_secs(3);
+
 /// Why the plant could not take its instance.
 #[derive(Debug, thiserror::Error)]
 pub enum PortsError {
-    /// The instance name is invalid.
+    /// The instance name or root path is invalid.
     #[error(transparent)]
-    Instance(#[from] wire::InvalidInstanceName),
+    Location(#[from] wire::LocationError),
+    /// The root path or shared memory belongs to someone else, or opening hung.
+    #[error(transparent)]
+    Unsafe(#[from] InstanceCheckError),
     /// Another live plant serves the instance.
-    #[error("instance {instance:?} is already served by another running plant")]
+    #[error("instance {instance:?} is already served by another running plant (live processes on it: {holders}): stop it, or serve another instance name")]
     AlreadyServed {
         /// Instance name.
         instance: String,
+        /// Live processes on the instance.
+        holders: String,
     },
-    /// The services exist with an incompatible layout (another protocol version is running).
-    #[error("instance {instance:?} has services of another protocol version: {detail}")]
+    /// A service exists with settings no plant of this version creates.
+    #[error("instance {instance:?} has services that no crane-plant of this version created; other live processes on it: {holders}. One of them created the services itself (a client using open_or_create?): stop it, then start the plant again")]
+    ForeignServices {
+        /// Instance name.
+        instance: String,
+        /// Live processes on the instance.
+        holders: String,
+        /// The setting that differs ([`QosMismatch`]) or iceoryx2's refusal of our minimums.
+        #[source]
+        source: TransportError,
+    },
+    /// A service cannot be used: another protocol or iceoryx2 version, or corrupt.
+    #[error("service {service:?} of instance {instance:?} cannot be used: another protocol or iceoryx2 version created it, or its shared memory is corrupt; other live processes on it: {holders}. Stop them (the plant then removes the leftovers at start), or serve another instance name")]
     Incompatible {
         /// Instance name.
         instance: String,
+        /// Service name.
+        service: &'static str,
+        /// Live processes on the instance.
+        holders: String,
         /// iceoryx2's error.
-        detail: String,
+        #[source]
+        source: TransportError,
+    },
+    /// The instance lock could not be taken.
+    #[error("cannot lock {path:?} for instance {instance:?}")]
+    Lock {
+        /// Instance name.
+        instance: String,
+        /// The lock file.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
     },
     /// Any other iceoryx2 failure.
-    #[error("iceoryx2 failure on instance {instance:?} while {what}: {detail}")]
+    #[error("iceoryx2 failure on instance {instance:?} while {what}")]
     Transport {
         /// Instance name.
         instance: String,
         /// What was being done.
         what: &'static str,
         /// iceoryx2's error.
-        detail: String,
+        #[source]
+        source: TransportError,
     },
 }
 
@@ -61,12 +117,15 @@ pub struct PlantPorts {
     notify: bool,
     state: Publisher<Ipc, PlantState, ()>,
     state_event: Notifier<Ipc>,
+    command_service:
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, ControllerCommand, ()>,
     command: Subscriber<Ipc, ControllerCommand, ()>,
     command_event: Listener<Ipc>,
     info: Publisher<Ipc, PlantInfo, ()>,
     control: Server<Ipc, ControlRequest, (), ControlResponse, ()>,
-    // Last: ports drop before the node.
+    // Ports drop before the node, the node before the instance lock.
     node: Node<Ipc>,
+    _lock: File,
 }
 
 fn name(n: &str) -> ServiceName {
@@ -87,126 +146,347 @@ fn clean_dead_nodes(config: &Config) -> usize {
     dead
 }
 
-impl PlantPorts {
-    /// Take the instance: clean stale resources, open or create every service, create the ports
-    /// and publish the plant information. `notify` selects event mode (notify each state).
-    pub fn open(instance: &str, info: &PlantInfo, notify: bool) -> Result<Self, PortsError> {
-        let config = wire::instance_config(instance)?;
-        let inst = instance.to_string();
-        let transport = |what: &'static str, e: &dyn std::fmt::Debug| PortsError::Transport {
-            instance: inst.clone(),
+fn boxed(e: impl std::error::Error + Send + Sync + 'static) -> TransportError {
+    Box::new(e)
+}
+
+/// Take `<root>/<instance>.lock` (in the checked, private root directory) for the plant's
+/// lifetime; `Ok(None)` when another plant holds it.
+fn take_lock(root: &Path, instance: &str) -> Result<Option<File>, PortsError> {
+    let path = root.join(format!("{instance}.lock"));
+    let lock_err = |source| PortsError::Lock {
+        instance: instance.to_string(),
+        path: path.clone(),
+        source,
+    };
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(lock_err)?;
+    match file.try_lock() {
+        Ok(()) => Ok(Some(file)),
+        Err(std::fs::TryLockError::WouldBlock) => Ok(None),
+        Err(std::fs::TryLockError::Error(e)) => Err(lock_err(e)),
+    }
+}
+
+/// How an open(-or-create) failure of a service reads to the user.
+enum Failure {
+    /// Settings below the contract's minimums: somebody else created it.
+    Foreign,
+    /// Another protocol / iceoryx2 version or corrupt shared memory.
+    Incompatible,
+    /// Anything else.
+    Other,
+}
+
+fn pubsub_failure(e: &PublishSubscribeOpenOrCreateError) -> Failure {
+    use PublishSubscribeOpenError as E;
+    match e {
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(open) => match open {
+            E::DoesNotSupportRequestedMinBufferSize
+            | E::DoesNotSupportRequestedMinHistorySize
+            | E::DoesNotSupportRequestedMinSubscriberBorrowedSamples
+            | E::DoesNotSupportRequestedAmountOfPublishers
+            | E::DoesNotSupportRequestedAmountOfSubscribers
+            | E::DoesNotSupportRequestedAmountOfNodes
+            | E::IncompatibleOverflowBehavior
+            | E::IncompatibleAttributes => Failure::Foreign,
+            E::IncompatibleTypes
+            | E::IncompatibleMessagingPattern
+            | E::VersionMismatch
+            | E::InvalidTypeDefinition
+            | E::UnableToAcquireTypeDefinition
+            | E::ServiceInCorruptedState
+            | E::HangsInCreation => Failure::Incompatible,
+            E::Interrupt
+            | E::DoesNotExist
+            | E::InternalFailure
+            | E::InsufficientPermissions
+            | E::ExceedsMaxNumberOfNodes
+            | E::IsMarkedForDestruction
+            | E::UnableToCreateServiceTag => Failure::Other,
+        },
+        PublishSubscribeOpenOrCreateError::PublishSubscribeCreateError(_)
+        | PublishSubscribeOpenOrCreateError::SystemInFlux => Failure::Other,
+    }
+}
+
+fn event_failure(e: &EventOpenOrCreateError) -> Failure {
+    match e {
+        EventOpenOrCreateError::EventOpenError(
+            EventOpenError::DoesNotSupportRequestedAmountOfNotifiers
+            | EventOpenError::DoesNotSupportRequestedAmountOfListeners
+            | EventOpenError::DoesNotSupportRequestedAmountOfNodes
+            | EventOpenError::DoesNotSupportRequestedMaxEventId
+            | EventOpenError::IncompatibleAttributes
+            | EventOpenError::IncompatibleDeadline
+            | EventOpenError::IncompatibleNotifierCreatedEvent
+            | EventOpenError::IncompatibleNotifierDroppedEvent
+            | EventOpenError::IncompatibleNotifierDeadEvent,
+        ) => Failure::Foreign,
+        EventOpenOrCreateError::EventOpenError(
+            EventOpenError::IncompatibleMessagingPattern
+            | EventOpenError::VersionMismatch
+            | EventOpenError::ServiceInCorruptedState
+            | EventOpenError::HangsInCreation,
+        ) => Failure::Incompatible,
+        EventOpenOrCreateError::EventOpenError(_)
+        | EventOpenOrCreateError::EventCreateError(_)
+        | EventOpenOrCreateError::SystemInFlux => Failure::Other,
+    }
+}
+
+fn control_failure(e: &RequestResponseOpenOrCreateError) -> Failure {
+    use RequestResponseOpenError as E;
+    match e {
+        RequestResponseOpenOrCreateError::RequestResponseOpenError(
+            E::DoesNotSupportRequestedAmountOfServers
+            | E::DoesNotSupportRequestedAmountOfClients
+            | E::DoesNotSupportRequestedAmountOfNodes
+            | E::DoesNotSupportRequestedAmountOfClientRequestLoans
+            | E::DoesNotSupportRequestedAmountOfActiveRequestsPerClient
+            | E::DoesNotSupportRequestedResponseBufferSize
+            | E::DoesNotSupportRequestedAmountOfBorrowedResponsesPerPendingResponse
+            | E::IncompatibleOverflowBehaviorForRequests
+            | E::IncompatibleOverflowBehaviorForResponses
+            | E::IncompatibleBehaviorForFireAndForgetRequests
+            | E::IncompatibleAttributes,
+        ) => Failure::Foreign,
+        RequestResponseOpenOrCreateError::RequestResponseOpenError(
+            E::IncompatibleRequestOrResponseType
+            | E::InvalidTypeDefinition
+            | E::UnableToAcquireTypeDefinition
+            | E::IncompatibleMessagingPattern
+            | E::VersionMismatch
+            | E::ServiceInCorruptedState
+            | E::HangsInCreation,
+        ) => Failure::Incompatible,
+        RequestResponseOpenOrCreateError::RequestResponseOpenError(_)
+        | RequestResponseOpenOrCreateError::RequestResponseCreateError(_)
+        | RequestResponseOpenOrCreateError::SystemInFlux => Failure::Other,
+    }
+}
+
+/// Building the ports of one instance; errors name the instance and the live processes.
+struct Opener<'a> {
+    instance: &'a str,
+    config: &'a Config,
+}
+
+impl Opener<'_> {
+    fn holders(&self) -> String {
+        isolation::describe_nodes(&isolation::live_nodes(self.config))
+    }
+
+    fn transport(&self, what: &'static str, source: TransportError) -> PortsError {
+        PortsError::Transport {
+            instance: self.instance.to_string(),
             what,
-            detail: format!("{e:?}"),
+            source,
+        }
+    }
+
+    fn failed<E: std::error::Error + Send + Sync + 'static>(
+        &self,
+        service: &'static str,
+        kind: Failure,
+        e: E,
+    ) -> PortsError {
+        match kind {
+            Failure::Foreign => PortsError::ForeignServices {
+                instance: self.instance.to_string(),
+                holders: self.holders(),
+                source: boxed(e),
+            },
+            Failure::Incompatible => PortsError::Incompatible {
+                instance: self.instance.to_string(),
+                service,
+                holders: self.holders(),
+                source: boxed(e),
+            },
+            Failure::Other => self.transport("opening or creating a service", boxed(e)),
+        }
+    }
+
+    fn check(&self, checked: Result<(), QosMismatch>) -> Result<(), PortsError> {
+        checked.map_err(|source| PortsError::ForeignServices {
+            instance: self.instance.to_string(),
+            holders: self.holders(),
+            source: boxed(source),
+        })
+    }
+}
+
+impl PlantPorts {
+    /// Take the instance under the default root path: see [`PlantPorts::open_in`].
+    pub fn open(instance: &str, info: &PlantInfo, notify: bool) -> Result<Self, PortsError> {
+        Self::open_in(None, instance, info, notify)
+    }
+
+    /// Take the instance under `root_dir(root)`: check and lock it, remove leftovers nobody
+    /// uses, open or create every service with exactly the contract's QoS, create the ports and
+    /// publish the plant information. `notify` selects event mode (notify each state).
+    pub fn open_in(
+        root: Option<&Path>,
+        instance: &str,
+        info: &PlantInfo,
+        notify: bool,
+    ) -> Result<Self, PortsError> {
+        let config = wire::instance_config_in(root, instance)?;
+        isolation::check_root(root, instance, true)?;
+        let already = |config: &Config| PortsError::AlreadyServed {
+            instance: instance.to_string(),
+            holders: isolation::describe_nodes(&isolation::live_nodes(config)),
         };
-        std::fs::create_dir_all(wire::instance_root(instance))
-            .map_err(|e| transport("creating the instance directory", &e))?;
+        let lock = take_lock(&wire::root_dir(root), instance)?.ok_or_else(|| already(&config))?;
+        for file in isolation::check_segments(instance)? {
+            eprintln!("crane-plant: removed the empty shared-memory segment /dev/shm/{file}");
+        }
+        if isolation::live_nodes(&config).is_empty() {
+            // Holding the lock with no live process on the instance: everything found is a
+            // leftover of crashed runs (possibly corrupt); start from scratch.
+            let _ = wire::remove_instance_files_in(root, instance);
+            isolation::check_root(root, instance, true)?;
+        }
+        isolation::probe(instance, &config, OPEN_BOUND)?;
         clean_dead_nodes(&config);
-        let node = NodeBuilder::new()
-            .config(&config)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Ipc>()
-            .map_err(|e| transport("creating the node", &e))?;
-        let incompatible = |e: &dyn std::fmt::Debug| PortsError::Incompatible {
-            instance: inst.clone(),
-            detail: format!("{e:?}"),
+        let o = Opener {
+            instance,
+            config: &config,
         };
+        let node = isolation::create_node(instance, &config)
+            .map_err(|e| o.transport("creating the node", boxed(e)))?;
 
         let state_service = node
             .service_builder(&name(service_name::STATE))
             .publish_subscribe::<PlantState>()
-            .max_publishers(qos::STATE_MAX_PUBLISHERS)
-            .max_subscribers(qos::STATE_MAX_SUBSCRIBERS)
-            .history_size(qos::STATE_HISTORY)
-            .subscriber_max_buffer_size(qos::STATE_BUFFER)
+            .max_publishers(contract::STATE_MAX_PUBLISHERS)
+            .max_subscribers(contract::STATE_MAX_SUBSCRIBERS)
+            .history_size(contract::STATE_HISTORY)
+            .subscriber_max_buffer_size(contract::STATE_BUFFER)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| incompatible(&e))?;
+            .map_err(|e| o.failed(service_name::STATE, pubsub_failure(&e), e))?;
+        o.check(qos::check_state(state_service.static_config()))?;
         // The single state publisher is what makes a plant the plant of this instance.
         let state = state_service
             .publisher_builder()
             .create()
             .map_err(|e| match e {
-                PublisherCreateError::ExceedsMaxSupportedPublishers => PortsError::AlreadyServed {
-                    instance: inst.clone(),
-                },
-                other => transport("creating the state publisher", &other),
+                PublisherCreateError::ExceedsMaxSupportedPublishers => already(&config),
+                other => o.transport("creating the state publisher", boxed(other)),
             })?;
-        let state_event = node
+        let state_event_service = node
             .service_builder(&name(service_name::STATE))
             .event()
-            .max_notifiers(qos::EVENT_MAX_NOTIFIERS)
-            .max_listeners(qos::EVENT_MAX_LISTENERS)
+            .max_notifiers(contract::EVENT_MAX_NOTIFIERS)
+            .max_listeners(contract::EVENT_MAX_LISTENERS)
             .open_or_create()
-            .map_err(|e| incompatible(&e))?
+            .map_err(|e| o.failed(service_name::STATE, event_failure(&e), e))?;
+        o.check(qos::check_event(
+            service_name::STATE,
+            state_event_service.static_config(),
+        ))?;
+        let state_event = state_event_service
             .notifier_builder()
             .create()
-            .map_err(|e| transport("creating the state notifier", &e))?;
-        let command = node
+            .map_err(|e| o.transport("creating the state notifier", boxed(e)))?;
+        let command_service = node
             .service_builder(&name(service_name::COMMAND))
             .publish_subscribe::<ControllerCommand>()
-            .max_publishers(qos::COMMAND_MAX_PUBLISHERS)
-            .max_subscribers(qos::COMMAND_MAX_SUBSCRIBERS)
-            .history_size(0)
-            .subscriber_max_buffer_size(qos::COMMAND_BUFFER)
+            .max_publishers(contract::COMMAND_MAX_PUBLISHERS)
+            .max_subscribers(contract::COMMAND_MAX_SUBSCRIBERS)
+            .history_size(contract::COMMAND_HISTORY)
+            .subscriber_max_buffer_size(contract::COMMAND_BUFFER)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| incompatible(&e))?
+            .map_err(|e| o.failed(service_name::COMMAND, pubsub_failure(&e), e))?;
+        o.check(qos::check_command(command_service.static_config()))?;
+        let command = command_service
             .subscriber_builder()
             .create()
-            .map_err(|e| transport("creating the command subscriber", &e))?;
-        let command_event = node
+            .map_err(|e| o.transport("creating the command subscriber", boxed(e)))?;
+        let command_event_service = node
             .service_builder(&name(service_name::COMMAND))
             .event()
-            .max_notifiers(qos::EVENT_MAX_NOTIFIERS)
-            .max_listeners(qos::EVENT_MAX_LISTENERS)
+            .max_notifiers(contract::EVENT_MAX_NOTIFIERS)
+            .max_listeners(contract::EVENT_MAX_LISTENERS)
             .open_or_create()
-            .map_err(|e| incompatible(&e))?
+            .map_err(|e| o.failed(service_name::COMMAND, event_failure(&e), e))?;
+        o.check(qos::check_event(
+            service_name::COMMAND,
+            command_event_service.static_config(),
+        ))?;
+        let command_event = command_event_service
             .listener_builder()
             .create()
-            .map_err(|e| transport("creating the command listener", &e))?;
-        let info_pub = node
+            .map_err(|e| o.transport("creating the command listener", boxed(e)))?;
+        let info_service = node
             .service_builder(&name(service_name::INFO))
             .publish_subscribe::<PlantInfo>()
-            .max_publishers(1)
-            .max_subscribers(qos::INFO_MAX_SUBSCRIBERS)
-            .history_size(1)
-            .subscriber_max_buffer_size(1)
+            .max_publishers(contract::INFO_MAX_PUBLISHERS)
+            .max_subscribers(contract::INFO_MAX_SUBSCRIBERS)
+            .history_size(contract::INFO_HISTORY)
+            .subscriber_max_buffer_size(contract::INFO_BUFFER)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| incompatible(&e))?
+            .map_err(|e| o.failed(service_name::INFO, pubsub_failure(&e), e))?;
+        o.check(qos::check_info(info_service.static_config()))?;
+        let info_pub = info_service
             .publisher_builder()
             .create()
-            .map_err(|e| transport("creating the info publisher", &e))?;
-        let control = node
+            .map_err(|e| match e {
+                PublisherCreateError::ExceedsMaxSupportedPublishers => already(&config),
+                other => o.transport("creating the info publisher", boxed(other)),
+            })?;
+        let control_service = node
             .service_builder(&name(service_name::CONTROL))
             .request_response::<ControlRequest, ControlResponse>()
-            .max_servers(1)
-            .max_clients(qos::CONTROL_MAX_CLIENTS)
+            .max_servers(contract::CONTROL_MAX_SERVERS)
+            .max_clients(contract::CONTROL_MAX_CLIENTS)
             .open_or_create()
-            .map_err(|e| incompatible(&e))?
+            .map_err(|e| o.failed(service_name::CONTROL, control_failure(&e), e))?;
+        o.check(qos::check_control(control_service.static_config()))?;
+        let control = control_service
             .server_builder()
             .create()
-            .map_err(|e| transport("creating the control server", &e))?;
+            .map_err(|e| o.transport("creating the control server", boxed(e)))?;
         let ports = Self {
-            instance: inst,
+            instance: instance.to_string(),
             notify,
             state,
             state_event,
+            command_service,
             command,
             command_event,
             info: info_pub,
             control,
             node,
+            _lock: lock,
         };
         ports.publish_info(info)?;
         Ok(ports)
     }
 
-    fn transport(&self, what: &'static str, e: &dyn std::fmt::Debug) -> PortsError {
+    /// Whether a controller is connected: dead nodes are cleaned up first (a SIGKILLed
+    /// controller's publisher counts until then), then the command publishers are counted.
+    pub fn controller_connected(&self) -> bool {
+        self.clean_dead_nodes();
+        self.command_service.dynamic_config().number_of_publishers() > 0
+    }
+
+    fn transport(
+        &self,
+        what: &'static str,
+        e: impl std::error::Error + Send + Sync + 'static,
+    ) -> PortsError {
         PortsError::Transport {
             instance: self.instance.clone(),
             what,
-            detail: format!("{e:?}"),
+            source: boxed(e),
         }
     }
 
@@ -215,10 +495,10 @@ impl PlantPorts {
         let s = self
             .info
             .loan_uninit()
-            .map_err(|e| self.transport("loaning info", &e))?;
+            .map_err(|e| self.transport("loaning info", e))?;
         s.write_payload(*info)
             .send()
-            .map_err(|e| self.transport("sending info", &e))?;
+            .map_err(|e| self.transport("sending info", e))?;
         Ok(())
     }
 
@@ -229,16 +509,16 @@ impl PlantPorts {
         let s = self
             .state
             .loan_uninit()
-            .map_err(|e| self.transport("loaning a state", &e))?;
+            .map_err(|e| self.transport("loaning a state", e))?;
         let mut st = *state;
         st.publish_monotonic_ns = crate::rt::monotonic_ns();
         s.write_payload(st)
             .send()
-            .map_err(|e| self.transport("sending a state", &e))?;
+            .map_err(|e| self.transport("sending a state", e))?;
         if self.notify {
             self.state_event
                 .notify()
-                .map_err(|e| self.transport("notifying a state", &e))?;
+                .map_err(|e| self.transport("notifying a state", e))?;
         }
         Ok(st.publish_monotonic_ns)
     }
@@ -249,7 +529,7 @@ impl PlantPorts {
         match self.command.receive() {
             Ok(Some(s)) => Ok(Some(*s)),
             Ok(None) => Ok(None),
-            Err(e) => Err(self.transport("receiving a command", &e)),
+            Err(e) => Err(self.transport("receiving a command", e)),
         }
     }
 
@@ -263,7 +543,7 @@ impl PlantPorts {
         while let Some(active) = self
             .control
             .receive()
-            .map_err(|e| self.transport("receiving a control request", &e))?
+            .map_err(|e| self.transport("receiving a control request", e))?
         {
             let response = handle(active.payload());
             // A client that gave up meanwhile is not an error of the plant.
@@ -276,7 +556,7 @@ impl PlantPorts {
     /// Sleep on the command event for at most `timeout`.
     pub fn wait_command_event(&self, timeout: Duration) -> Result<(), PortsError> {
         crane_controller_sdk::event_wait::wait_for_event(&self.command_event, timeout)
-            .map_err(|e| self.transport("waiting on the command event", &e))?;
+            .map_err(|e| self.transport("waiting on the command event", e))?;
         Ok(())
     }
 
