@@ -293,6 +293,12 @@ impl PlantConnection {
             .create()
             .map_err(|e| match e {
                 ListenerCreateError::ExceedsMaxSupportedListeners => too_many(service_name::STATE),
+                ListenerCreateError::ResourceCreationFailed => ConnectError::EventSocket {
+                    instance: inst.clone(),
+                    dir: wire::instance_root_in(opts.root_path.as_deref(), instance),
+                    len: wire::location::event_socket_path_len(opts.root_path.as_deref(), instance),
+                    source: boxed(e),
+                },
                 other => transport("creating the state listener", boxed(other)),
             })?;
 

@@ -68,6 +68,19 @@ pub enum ConnectError {
         /// Service name.
         service: &'static str,
     },
+    /// The state event's unix socket could not be created (its path is too long?).
+    #[error("cannot listen on the state event of instance {instance:?} in {dir}: unix socket paths are limited to 108 bytes and this one needs about {len}; use a shorter --root-path or instance name")]
+    EventSocket {
+        /// Instance name.
+        instance: String,
+        /// The instance's directory.
+        dir: String,
+        /// Estimated socket path length.
+        len: usize,
+        /// iceoryx2's error.
+        #[source]
+        source: TransportError,
+    },
     /// The services exist but the plant published no information in time.
     #[error("plant on instance {instance:?} published no plant information within {waited:?} (is it starting or hung?)")]
     NoPlantInfo {

@@ -1,6 +1,8 @@
 //! Harness of the multi-process tests: real plant and controller processes, each test on its
 //! own iceoryx2 instance (prefix + root path), children reaped and shared memory removed.
 
+pub mod other_user;
+
 use crane_controller_sdk::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -47,8 +49,14 @@ impl Instance {
         let serial = SERIAL
             .lock()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
-        let mut name = format!("t{}-{}", std::process::id(), test.replace('_', "-"));
-        name.truncate(40);
+        // Short: the instance's event socket path (root, name and prefix with the name) must
+        // fit the 107 bytes of a unix socket path, also for a second user's longer uid.
+        let mut name = format!(
+            "t{}-{}",
+            std::process::id() % 100_000,
+            test.replace('_', "-")
+        );
+        name.truncate(20);
         let _ = crane_controller_sdk::wire::remove_instance_files(&name);
         let dir = std::env::temp_dir().join(format!("crane-hil-test-{name}"));
         let _ = std::fs::remove_dir_all(&dir);
@@ -140,6 +148,24 @@ impl Instance {
         }
         let (_, child, base) = &mut self.children[k];
         take_output(child, base)
+    }
+
+    /// Wait until a child's stdout so far contains `text` (at most `timeout`); false when it
+    /// does not, or the child ended first.
+    pub fn wait_for_stdout(&mut self, k: usize, text: &str, timeout: Duration) -> bool {
+        let start = Instant::now();
+        while start.elapsed() < timeout {
+            let out = std::fs::read_to_string(self.children[k].2.with_extension("out"))
+                .unwrap_or_default();
+            if out.contains(text) {
+                return true;
+            }
+            if !self.running(k) {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        false
     }
 
     /// Whether a child is still running.

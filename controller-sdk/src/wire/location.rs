@@ -38,7 +38,24 @@ pub enum LocationError {
         /// What is wrong with it.
         reason: &'static str,
     },
+    /// Root path and instance name are too long together for the instance's event socket.
+    #[error(
+        "root path {root:?} and instance name {name:?} are too long together: the instance's \
+         event socket would need a path of about {len} bytes, unix sockets allow {MAX_SOCKET_PATH}; \
+         use a shorter instance name or a shorter --root-path / {ROOT_ENV}"
+    )]
+    TooLong {
+        /// The root directory.
+        root: PathBuf,
+        /// The instance name.
+        name: String,
+        /// Estimated socket path length.
+        len: usize,
+    },
 }
+
+/// Longest path of a unix socket (`sun_path` without its terminating zero).
+pub const MAX_SOCKET_PATH: usize = 107;
 
 /// Why an instance name is not usable.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -128,6 +145,14 @@ pub fn instance_config_in(root: Option<&Path>, name: &str) -> Result<Config, Loc
     if text.len() > 200 {
         return Err(invalid("it is too long"));
     }
+    let len = event_socket_path_len(root, name);
+    if len > MAX_SOCKET_PATH {
+        return Err(LocationError::TooLong {
+            root: dir,
+            name: name.to_string(),
+            len,
+        });
+    }
     let mut config = Config::default();
     config.global.prefix = FileName::new(instance_prefix(name).as_bytes())
         .expect("a checked instance name makes a valid prefix");
@@ -135,6 +160,13 @@ pub fn instance_config_in(root: Option<&Path>, name: &str) -> Result<Config, Loc
         .map_err(|_| invalid("iceoryx2 refuses it as a path"))?;
     config.global.set_root_path(&path);
     Ok(config)
+}
+
+/// Typical length of the path of an instance's event socket (`<root>/<name>/<prefix><id>.event`,
+/// the id about 30 digits): unix socket paths are limited to 108 bytes, so a long root path
+/// and instance name together break event listeners.
+pub fn event_socket_path_len(root: Option<&Path>, name: &str) -> usize {
+    instance_root_in(root, name).len() + instance_prefix(name).len() + 30 + ".event".len()
 }
 
 /// The instance's shared-memory files (names in `/dev/shm`).

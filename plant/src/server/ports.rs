@@ -15,7 +15,7 @@ use crane_controller_sdk::wire::{
     self, qos as contract, service_name, ControlRequest, ControlResponse, ControllerCommand,
     PlantInfo, PlantState,
 };
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerCreateError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::server::Server;
@@ -76,6 +76,19 @@ pub enum PortsError {
         service: &'static str,
         /// Live processes on the instance.
         holders: String,
+        /// iceoryx2's error.
+        #[source]
+        source: TransportError,
+    },
+    /// The command event's unix socket could not be created (its path is too long?).
+    #[error("cannot create the command event socket of instance {instance:?} in {dir}: unix socket paths are limited to 108 bytes and this one needs about {len}; use a shorter --root-path or instance name")]
+    EventSocket {
+        /// Instance name.
+        instance: String,
+        /// The instance's directory.
+        dir: String,
+        /// Estimated socket path length.
+        len: usize,
         /// iceoryx2's error.
         #[source]
         source: TransportError,
@@ -420,10 +433,19 @@ impl PlantPorts {
             service_name::COMMAND,
             command_event_service.static_config(),
         ))?;
-        let command_event = command_event_service
-            .listener_builder()
-            .create()
-            .map_err(|e| o.transport("creating the command listener", boxed(e)))?;
+        let command_event =
+            command_event_service
+                .listener_builder()
+                .create()
+                .map_err(|e| match e {
+                    ListenerCreateError::ResourceCreationFailed => PortsError::EventSocket {
+                        instance: instance.to_string(),
+                        dir: wire::instance_root_in(root, instance),
+                        len: wire::location::event_socket_path_len(root, instance),
+                        source: boxed(e),
+                    },
+                    other => o.transport("creating the command listener", boxed(other)),
+                })?;
         let info_service = node
             .service_builder(&name(service_name::INFO))
             .publish_subscribe::<PlantInfo>()
