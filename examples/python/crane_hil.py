@@ -29,8 +29,10 @@ Rust's `#[repr(C)]` layout; the asserts at the end of this module check the size
 from __future__ import annotations
 
 import ctypes
+import os
 import re
 import time
+from typing import Optional
 
 try:
     import iceoryx2 as iox2
@@ -149,9 +151,15 @@ QOS_CONTROL_MAX_CLIENTS = 8
 QOS_EVENT_MAX_NOTIFIERS = 4
 QOS_EVENT_MAX_LISTENERS = 8
 
-#: wire::DEFAULT_INSTANCE, wire::ROOT_DIR
+#: wire::DEFAULT_INSTANCE
 DEFAULT_INSTANCE = "default"
-ROOT_DIR = "/tmp/crane-hil"
+#: wire::ROOT_ENV, location::RUNTIME_DIR_ENV, location::RUNTIME_SUBDIR,
+#: location::TMP_ROOT_PREFIX, location::MAX_SOCKET_PATH
+ROOT_ENV = "CRANE_HIL_ROOT"
+RUNTIME_DIR_ENV = "XDG_RUNTIME_DIR"
+RUNTIME_SUBDIR = "crane-hil"
+TMP_ROOT_PREFIX = "/tmp/crane-hil-"
+MAX_SOCKET_PATH = 107
 
 
 # --------------------------------------------------------------------------------------------
@@ -478,23 +486,92 @@ def check_instance_name(name: str) -> None:
         )
 
 
+class UnsafeInstance(RuntimeError):
+    """The root path is another user's or writable by others, or a shared-memory file of the
+    instance belongs to another user (Rust: `isolation::InstanceCheckError`)."""
+
+
+def root_dir(explicit: Optional[str] = None) -> str:
+    """The root directory of this user's instances, by the rule of the Rust `wire::root_dir`:
+    `explicit` (a --root-path flag), else $CRANE_HIL_ROOT when set and not empty, else
+    $XDG_RUNTIME_DIR/crane-hil when $XDG_RUNTIME_DIR is absolute, else /tmp/crane-hil-<euid>."""
+    if explicit:
+        return explicit
+    env = os.environ.get(ROOT_ENV, "")
+    if env:
+        return env
+    runtime = os.environ.get(RUNTIME_DIR_ENV, "")
+    if runtime.startswith("/"):
+        return os.path.join(runtime, RUNTIME_SUBDIR)
+    return f"{TMP_ROOT_PREFIX}{os.geteuid()}"
+
+
 def instance_prefix(name: str) -> str:
-    """Shared-memory file prefix: files appear as /dev/shm/<prefix>*."""
-    return f"crane_{name}."
+    """Shared-memory file prefix `crane_<euid>_<name>.`: files appear as /dev/shm/<prefix>*."""
+    return f"crane_{os.geteuid()}_{name}."
 
 
-def instance_root(name: str) -> str:
-    """Root path of the instance's iceoryx2 static files (with trailing '/')."""
-    return f"{ROOT_DIR}/{name}/"
+def instance_root(name: str, root: Optional[str] = None) -> str:
+    """Root path of the instance's iceoryx2 static files below `root_dir(root)` (with a
+    trailing '/')."""
+    return f"{root_dir(root).rstrip('/')}/{name}/"
 
 
-def instance_config(name: str) -> "iox2.config.Config":
+def check_instance_location(name: str, root: Optional[str] = None) -> bool:
+    """The checks of the Rust `isolation::check_root` and `check_segments` for a client:
+    False when the instance directory does not exist (no plant ran here); raise
+    `UnsafeInstance` when it or the root directory is another user's or writable by group or
+    others, or a shared-memory file of the instance belongs to another user."""
+    uid = os.geteuid()
+    for path in (root_dir(root), instance_root(name, root)):
+        try:
+            link, st = os.lstat(path), os.stat(path)
+        except FileNotFoundError:
+            return False
+        for s in (link, st):
+            if s.st_uid != uid:
+                raise UnsafeInstance(
+                    f"{path!r} (root path of instance {name!r}) belongs to uid {s.st_uid}, "
+                    f"not to you (uid {uid}): remove it, or choose another root path with "
+                    f"--root-path or {ROOT_ENV}"
+                )
+        if st.st_mode & 0o022:
+            raise UnsafeInstance(
+                f"{path!r} (root path of instance {name!r}) is writable by group or others "
+                f"(mode {st.st_mode & 0o7777:o}): run `chmod 700 {path}`"
+            )
+    prefix = instance_prefix(name)
+    for f in os.listdir("/dev/shm"):
+        if f.startswith(prefix):
+            try:
+                owner = os.lstat(os.path.join("/dev/shm", f)).st_uid
+            except FileNotFoundError:
+                continue
+            if owner != uid:
+                raise UnsafeInstance(
+                    f"/dev/shm/{f} (shared memory of instance {name!r}) belongs to uid {owner}, "
+                    f"not to you (uid {uid}): remove it or use another instance name"
+                )
+    return True
+
+
+def instance_config(name: str, root: Optional[str] = None) -> "iox2.config.Config":
     """The iceoryx2 configuration of an instance: defaults (no config-file lookup) with the
-    instance's own prefix and root path, exactly as the Rust `wire::instance_config`."""
+    instance's own prefix and root path, exactly as the Rust `wire::instance_config_in`."""
     check_instance_name(name)
+    base = root_dir(root)
+    if not base.startswith("/"):
+        raise InvalidInstanceName(f"root path {base!r} is unusable: it is not absolute")
+    need = len(instance_root(name, root)) + len(instance_prefix(name)) + 30 + len(".event")
+    if need > MAX_SOCKET_PATH:
+        raise InvalidInstanceName(
+            f"root path {base!r} and instance name {name!r} are too long together: the "
+            f"instance's event socket would need a path of about {need} bytes, unix sockets "
+            f"allow {MAX_SOCKET_PATH}; use a shorter instance name or root path"
+        )
     config = iox2.config.default()
     config.global_cfg.prefix = iox2.FileName.new(instance_prefix(name))
-    config.global_cfg.root_path = iox2.Path.new(instance_root(name))
+    config.global_cfg.root_path = iox2.Path.new(instance_root(name, root))
     return config
 
 
@@ -584,16 +661,23 @@ class PlantConnection(_Closing):
 
     @classmethod
     def connect(
-        cls, instance: str = DEFAULT_INSTANCE, timeout: float = 5.0, controller: bool = True
+        cls,
+        instance: str = DEFAULT_INSTANCE,
+        timeout: float = 5.0,
+        controller: bool = True,
+        root: Optional[str] = None,
     ) -> "PlantConnection":
-        """Connect to `instance`. A plant that is not (yet) running is waited for up to
-        `timeout` seconds (wall time), so plant and controller can start in either order.
-        `controller=False` connects as a read-only observer."""
+        """Connect to `instance` under `root_dir(root)`. A plant that is not (yet) running is
+        waited for up to `timeout` seconds (wall time), so plant and controller can start in
+        either order. `controller=False` connects as a read-only observer. Only opens
+        services, never creates them."""
         deadline = time.monotonic() + timeout
         while True:
             conn = cls()
             try:
-                conn._connect_once(instance, controller, deadline, timeout)
+                if not check_instance_location(instance, root):
+                    raise PlantNotRunning(f"no plant is running on instance {instance!r}")
+                conn._connect_once(instance, controller, deadline, timeout, root)
                 return conn
             except PlantNotRunning:
                 conn.close()
@@ -604,8 +688,10 @@ class PlantConnection(_Closing):
                 conn.close()
                 raise
 
-    def _connect_once(self, instance: str, controller: bool, deadline: float, timeout: float):
-        config = instance_config(instance)
+    def _connect_once(
+        self, instance: str, controller: bool, deadline: float, timeout: float, root=None
+    ):
+        config = instance_config(instance, root)
         self.instance = instance
         self._node = (
             iox2.NodeBuilder.new()
@@ -714,6 +800,7 @@ class PlantConnection(_Closing):
         start = time.monotonic()
         spin_until = start + spin_s
         sub = self._state_sub
+        polled_after_timeout = False
         while True:
             sample = sub.receive()
             if sample is not None:
@@ -727,6 +814,11 @@ class PlantConnection(_Closing):
                 return _copy(PlantState, newest)
             now = time.monotonic()
             waited = now - start
+            if waited >= timeout and not polled_after_timeout:
+                # Poll once more: this process may itself have been stopped past the timeout
+                # while the plant kept publishing (Rust: `PlantConnection::receive`).
+                polled_after_timeout = True
+                continue
             if waited >= timeout:
                 raise PlantGone(
                     f"plant of instance {self.instance!r} is gone: no state for {waited:.3f} s"
@@ -795,14 +887,17 @@ class PlantControl(_Closing):
         self._client = None
 
     @classmethod
-    def connect(cls, instance: str = DEFAULT_INSTANCE) -> "PlantControl":
-        """Connect to the control service of `instance` (raises `PlantNotRunning`)."""
+    def connect(cls, instance: str = DEFAULT_INSTANCE, root: Optional[str] = None) -> "PlantControl":
+        """Connect to the control service of `instance` under `root_dir(root)` (raises
+        `PlantNotRunning`; only opens, never creates)."""
+        if not check_instance_location(instance, root):
+            raise PlantNotRunning(f"no plant is running on instance {instance!r}")
         c = cls()
         try:
             c.instance = instance
             c._node = (
                 iox2.NodeBuilder.new()
-                .config(instance_config(instance))
+                .config(instance_config(instance, root))
                 .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
                 .create(iox2.ServiceType.Ipc)
             )

@@ -124,6 +124,9 @@ class DriveStats:
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--instance", default=ch.DEFAULT_INSTANCE, help="plant instance name")
+    p.add_argument("--root-path", default=None, metavar="DIR",
+                   help="root directory of the instances (default: $CRANE_HIL_ROOT, else "
+                        "$XDG_RUNTIME_DIR/crane-hil, else /tmp/crane-hil-<uid>)")
     p.add_argument("--target-speed", type=float, default=90.0,
                    help="target motor speed [rad/s] (synchronous speed at the end of the ramp)")
     p.add_argument("--ramp-time", type=float, default=3.0, help="frequency ramp time [s]")
@@ -164,7 +167,9 @@ def run(a: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, on_signal)
 
     try:
-        conn = ch.PlantConnection.connect(a.instance, timeout=a.connect_timeout)
+        conn = ch.PlantConnection.connect(
+            a.instance, timeout=a.connect_timeout, root=a.root_path
+        )
     except ch.ConnectError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
