@@ -77,6 +77,9 @@ pub(crate) fn service_name_of(name: &str) -> ServiceName {
         .expect("service names of the wire contract are valid")
 }
 
+/// What a node-creation failure says it was doing (retried within the connect timeout).
+const CREATING_THE_NODE: &str = "creating the node";
+
 /// The shortest bound of the helper-thread open, whatever the connect timeout.
 const MIN_OPEN_BOUND: Duration = Duration::from_millis(250);
 
@@ -134,8 +137,15 @@ impl PlantConnection {
                     Self::connect_once(instance, &config, opts, deadline)
                 }
             };
+            // A node creation can fail while a starting plant removes a crashed run's
+            // leftovers: retried like a plant that is not running yet.
             match attempt {
                 Err(ConnectError::PlantNotRunning { .. }) if Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+                Err(ConnectError::Transport { what, .. })
+                    if what == CREATING_THE_NODE && Instant::now() < deadline =>
+                {
                     std::thread::sleep(Duration::from_millis(20));
                 }
                 other => return other,
@@ -156,7 +166,7 @@ impl PlantConnection {
             source,
         };
         let node = isolation::create_node(instance, config)
-            .map_err(|e| transport("creating the node", boxed(e)))?;
+            .map_err(|e| transport(CREATING_THE_NODE, boxed(e)))?;
         let open_err = |service: &'static str| {
             let inst = inst.clone();
             move |e: PublishSubscribeOpenError| match e {

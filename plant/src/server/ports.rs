@@ -358,9 +358,13 @@ impl PlantPorts {
         for file in isolation::check_segments(instance)? {
             eprintln!("crane-plant: removed the empty shared-memory segment /dev/shm/{file}");
         }
-        if isolation::live_nodes(&config).is_empty() {
-            // Holding the lock with no live process on the instance: everything found is a
-            // leftover of crashed runs (possibly corrupt); start from scratch.
+        let leftovers = isolation::segments(instance)
+            .iter()
+            .any(|s| !s.file.ends_with(".global_mgmt"));
+        if leftovers && isolation::live_nodes(&config).is_empty() {
+            // Holding the lock with no live process on the instance: every service segment is
+            // a leftover of crashed runs (possibly corrupt); start from scratch. (A clean
+            // instance has only its node counter, which clients may be using to start.)
             let _ = wire::remove_instance_files_in(root, instance);
             isolation::check_root(root, instance, true)?;
         }
