@@ -543,9 +543,19 @@ def check_instance_location(name: str, root: Optional[str] = None) -> bool:
     prefix = instance_prefix(name)
     for f in os.listdir("/dev/shm"):
         if f.startswith(prefix):
+            path = os.path.join("/dev/shm", f)
             try:
-                owner = os.lstat(os.path.join("/dev/shm", f)).st_uid
+                st = os.lstat(path)
             except FileNotFoundError:
+                continue
+            owner = st.st_uid
+            if owner == uid and st.st_size == 0 and time.time() - st.st_mtime > 0.3:
+                # Empty for 300 ms: left by a crash while it was created; iceoryx2 would wait
+                # for it forever (Rust: `isolation::check_segments`).
+                try:
+                    os.unlink(path)
+                except FileNotFoundError:
+                    pass
                 continue
             if owner != uid:
                 raise UnsafeInstance(

@@ -13,6 +13,28 @@ use std::time::Duration;
 
 const BOUND: Duration = Duration::from_secs(30);
 
+/// A directory under `/tmp` removed on drop, pass or fail (short: the event socket lives below
+/// a root path, and unix socket paths are short).
+struct TmpDir(PathBuf);
+
+impl TmpDir {
+    fn new(tag: &str) -> Self {
+        let p = PathBuf::from(format!("/tmp/crane-{tag}{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        Self(p)
+    }
+
+    fn arg(&self) -> String {
+        self.0.to_str().expect("UTF-8 path").to_string()
+    }
+}
+
+impl Drop for TmpDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
 /// Wait for a child that must fail; its stderr must contain every one of `expect`.
 fn expect_refused(inst: &mut Instance, k: usize, what: &str, expect: &[&str]) -> String {
     let out = inst.wait(k, BOUND);
@@ -184,9 +206,8 @@ fn a_corrupt_instance_held_by_a_live_process_is_reported_not_hung() {
 #[test]
 fn the_root_path_follows_flag_and_environment_and_must_be_private() {
     let mut inst = Instance::new("iso-root-path");
-    // Short: the instance's event socket lives below it, and unix socket paths are short.
-    let root = PathBuf::from(format!("/tmp/crane-rp-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
+    let root_dir = TmpDir::new("rp");
+    let root = root_dir.0.clone();
     let mut cmd = Command::new(bin("crane-plant"));
     cmd.args(["serve", "--instance", &inst.name, "--duration", "0.3"])
         .env(crane_controller_sdk::wire::ROOT_ENV, &root);
@@ -199,7 +220,7 @@ fn the_root_path_follows_flag_and_environment_and_must_be_private() {
         "controller elsewhere",
         &["no plant is running"],
     );
-    let root_arg = root.to_str().unwrap().to_string();
+    let root_arg = root_dir.arg();
     let k = inst.spawn_controller(
         "dol-controller",
         &["--connect-timeout-ms", "10000", "--root-path", &root_arg],
@@ -209,11 +230,11 @@ fn the_root_path_follows_flag_and_environment_and_must_be_private() {
     let mode = std::fs::metadata(&root).unwrap().permissions().mode() & 0o777;
     assert_eq!(mode, 0o700, "the plant creates its root private");
 
-    let open = PathBuf::from(format!("/tmp/crane-o{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&open);
+    let open_dir = TmpDir::new("o");
+    let open = open_dir.0.clone();
     std::fs::create_dir(&open).unwrap();
     std::fs::set_permissions(&open, std::fs::Permissions::from_mode(0o777)).unwrap();
-    let open_arg = open.to_str().unwrap().to_string();
+    let open_arg = open_dir.arg();
     let k = inst.spawn_plant(&["--root-path", &open_arg, "--duration", "0.3"]);
     expect_refused(
         &mut inst,
@@ -227,8 +248,6 @@ fn the_root_path_follows_flag_and_environment_and_must_be_private() {
     let long_arg = long.to_str().unwrap().to_string();
     let k = inst.spawn_plant(&["--root-path", &long_arg, "--duration", "0.3"]);
     expect_refused(&mut inst, k, "plant", &["too long", "shorter --root-path"]);
-    let _ = std::fs::remove_dir_all(&root);
-    let _ = std::fs::remove_dir_all(&open);
 }
 
 #[test]
@@ -272,13 +291,13 @@ fn another_users_root_path_and_shared_memory_are_refused() {
     let mut inst = Instance::new("iso-foreign-root");
     let name = inst.name.clone();
     // The other user prepares a root path (as if it had squatted our default one).
-    let foreign = PathBuf::from(format!("/tmp/crane-f{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&foreign);
+    let foreign_dir = TmpDir::new("f");
+    let foreign = foreign_dir.0.clone();
     let mut mkdir = user.program("mkdir");
     mkdir.arg("-m").arg("0755").arg(&foreign);
     let k = inst.spawn("mkdir", mkdir);
     expect_success(&mut inst, k, "mkdir as the other user");
-    let foreign_arg = foreign.to_str().unwrap().to_string();
+    let foreign_arg = foreign_dir.arg();
     let uid = format!("uid {}", user.uid);
     let mut cmd = Command::new(bin("crane-plant"));
     cmd.args(["serve", "--instance", &name, "--duration", "0.3"])
@@ -300,7 +319,7 @@ fn another_users_root_path_and_shared_memory_are_refused() {
         "controller in a foreign root",
         &[&foreign_arg, &uid],
     );
-    let _ = std::fs::remove_dir_all(&foreign);
+    drop(foreign_dir);
 
     // The other user truncates our world-writable node counter: we still start.
     plant_and_controller_run(&mut inst, "first run");
