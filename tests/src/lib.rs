@@ -2,6 +2,8 @@
 //! own iceoryx2 instance (prefix + root path), children reaped and shared memory removed.
 
 use crane_controller_sdk::fault_injection::PlantControl;
+pub mod other_user;
+
 use crane_controller_sdk::prelude::*;
 mod os;
 
@@ -51,13 +53,17 @@ impl Instance {
             .lock()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
         // Short: iceoryx2's socket paths hold the name twice (root path and prefix) and must
-        // fit in 108 bytes. A hash of the whole test name keeps truncated names apart.
+        // fit in the 107 bytes of a unix socket path (20 characters at most here). A hash of the whole test name keeps truncated names apart.
         let hash = test.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
             (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
         });
         let mut short = test.replace('_', "-");
         short.truncate(8);
-        let name = format!("t{}-{short}-{:04x}", std::process::id(), hash & 0xffff);
+        let name = format!(
+            "t{}-{short}-{:04x}",
+            std::process::id() % 100_000,
+            hash & 0xffff
+        );
         let _ = crane_controller_sdk::wire::remove_instance_files(&name);
         let dir = std::env::temp_dir().join(format!("crane-hil-test-{name}"));
         let _ = std::fs::remove_dir_all(&dir);
@@ -154,6 +160,24 @@ impl Instance {
         take_output(child, base)
     }
 
+    /// Wait until a child's stdout so far contains `text` (at most `timeout`); false when it
+    /// does not, or the child ended first.
+    pub fn wait_for_stdout(&mut self, k: usize, text: &str, timeout: Duration) -> bool {
+        let start = Instant::now();
+        while start.elapsed() < timeout {
+            let out = std::fs::read_to_string(self.children[k].2.with_extension("out"))
+                .unwrap_or_default();
+            if out.contains(text) {
+                return true;
+            }
+            if !self.running(k) {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        false
+    }
+
     /// Whether a child is still running.
     pub fn running(&mut self, k: usize) -> bool {
         self.children[k].1.try_wait().expect("try_wait").is_none()
@@ -207,6 +231,7 @@ impl Instance {
             let opts = ConnectOptions {
                 role,
                 connect_timeout: Duration::from_millis(500),
+                root_path: None,
             };
             self.assert_plant_alive();
             match PlantConnection::connect(&self.name, &opts) {

@@ -48,6 +48,8 @@ pub enum WaitKind {
 pub struct ServeOptions {
     /// Instance name.
     pub instance: String,
+    /// Root directory of the instances; `None` follows `wire::root_dir`.
+    pub root_path: Option<PathBuf>,
     /// Clock mode.
     pub clock: ClockKind,
     /// Wait mode.
@@ -76,6 +78,7 @@ impl ServeOptions {
     pub fn new(instance: &str) -> Self {
         Self {
             instance: instance.to_string(),
+            root_path: None,
             clock: ClockKind::Lockstep,
             wait: WaitKind::Spin,
             duration_s: None,
@@ -150,7 +153,12 @@ pub fn serve(
     };
     let timeout_s = opts.command_timeout.as_secs_f64();
     let info = plant_info(params, clock, wait, timeout_s);
-    let ports = PlantPorts::open(&opts.instance, &info, opts.wait == WaitKind::Event)?;
+    let ports = PlantPorts::open_in(
+        opts.root_path.as_deref(),
+        &opts.instance,
+        &info,
+        opts.wait == WaitKind::Event,
+    )?;
     let trace = opts
         .trace
         .as_deref()
