@@ -1,13 +1,14 @@
 //! Figures of a run, drawn from its CSV trace as PNG files: the paper's Figs. 2–4 (speeds in the
 //! derricking and slewing planes, power of the drives) and the motors' torque and current.
 //!
-//! Columns are found by name (see [`crate::trace::COLUMNS`]), so any trace that has the columns
+//! Columns are found by name (the constants of [`crate::trace::col`]), so any trace that has the columns
 //! of [`FIGURES`] can be plotted. Text is drawn with the DejaVu Sans font compiled into the
 //! binary (the `dejavu` crate, rasterised by ab_glyph): no system fonts or fontconfig needed.
 //!
 //! Long traces are reduced to a min/max envelope per horizontal bucket before drawing, so a
 //! trace recorded at every plant step draws as fast as a decimated one and keeps every peak.
 
+use crate::trace::col;
 use crate::trace::read::{TraceReadError, TraceReader};
 use plotters::prelude::*;
 use plotters::style::{FontFamily, FontStyle};
@@ -21,7 +22,7 @@ pub const FIGURE_HEIGHT: u32 = 700;
 /// Horizontal buckets of the min/max envelope a long series is reduced to.
 pub const ENVELOPE_BUCKETS: usize = 2 * FIGURE_WIDTH as usize;
 /// The time column.
-pub const TIME_COLUMN: &str = "time[s]";
+pub const TIME_COLUMN: &str = col::TIME;
 
 /// Where a curve's values come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -83,13 +84,13 @@ pub const FIGURES: [Figure; 6] = [
         curves: &[
             Curve {
                 label: "trolley dz/dt",
-                source: Source::Column("z_rate[m/s]"),
+                source: Source::Column(col::Z_RATE),
                 rgb: GRAY,
                 width: 2,
             },
             Curve {
                 label: "load dx/dt (radial)",
-                source: Source::Column("x_rate[m/s]"),
+                source: Source::Column(col::X_RATE),
                 rgb: DARK,
                 width: 2,
             },
@@ -102,13 +103,13 @@ pub const FIGURES: [Figure; 6] = [
         curves: &[
             Curve {
                 label: "jib dφ/dt",
-                source: Source::Column("phi_rate[rad/s]"),
+                source: Source::Column(col::PHI_RATE),
                 rgb: GRAY,
                 width: 2,
             },
             Curve {
                 label: "load dψ/dt",
-                source: Source::Column("psi_rate[rad/s]"),
+                source: Source::Column(col::PSI_RATE),
                 rgb: DARK,
                 width: 2,
             },
@@ -121,19 +122,19 @@ pub const FIGURES: [Figure; 6] = [
         curves: &[
             Curve {
                 label: "total (both drives)",
-                source: Source::Sum("slew_power[W]", "derrick_power[W]"),
+                source: Source::Sum(col::SLEW_POWER, col::DERRICK_POWER),
                 rgb: GRAY,
                 width: 2,
             },
             Curve {
                 label: "slewing drive",
-                source: Source::Column("slew_power[W]"),
+                source: Source::Column(col::SLEW_POWER),
                 rgb: BLUE,
                 width: 2,
             },
             Curve {
                 label: "derricking drive",
-                source: Source::Column("derrick_power[W]"),
+                source: Source::Column(col::DERRICK_POWER),
                 rgb: RED,
                 width: 2,
             },
@@ -146,13 +147,13 @@ pub const FIGURES: [Figure; 6] = [
         curves: &[
             Curve {
                 label: "slewing motor",
-                source: Source::Column("slew_torque[N*m]"),
+                source: Source::Column(col::SLEW_TORQUE),
                 rgb: BLUE,
                 width: 2,
             },
             Curve {
                 label: "derricking motor",
-                source: Source::Column("derrick_torque[N*m]"),
+                source: Source::Column(col::DERRICK_TORQUE),
                 rgb: RED,
                 width: 2,
             },
@@ -165,13 +166,13 @@ pub const FIGURES: [Figure; 6] = [
         curves: &[
             Curve {
                 label: "slewing motor",
-                source: Source::Hypot("slew_i_alpha[A]", "slew_i_beta[A]"),
+                source: Source::Hypot(col::SLEW_I_ALPHA, col::SLEW_I_BETA),
                 rgb: BLUE,
                 width: 2,
             },
             Curve {
                 label: "derricking motor",
-                source: Source::Hypot("derrick_i_alpha[A]", "derrick_i_beta[A]"),
+                source: Source::Hypot(col::DERRICK_I_ALPHA, col::DERRICK_I_BETA),
                 rgb: RED,
                 width: 2,
             },
@@ -184,13 +185,13 @@ pub const FIGURES: [Figure; 6] = [
         curves: &[
             Curve {
                 label: "along the boom",
-                source: Source::Column("sway_along[rad]"),
+                source: Source::Column(col::SWAY_ALONG),
                 rgb: BLUE,
                 width: 2,
             },
             Curve {
                 label: "perpendicular to the boom",
-                source: Source::Column("sway_perpendicular[rad]"),
+                source: Source::Column(col::SWAY_PERPENDICULAR),
                 rgb: RED,
                 width: 2,
             },
