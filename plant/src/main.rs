@@ -12,7 +12,7 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("crane-plant: error: {}", error_chain(&e));
-            std::process::ExitCode::from(2)
+            std::process::ExitCode::from(cli::exit_status(&e))
         }
     }
 }

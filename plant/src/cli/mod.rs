@@ -50,6 +50,16 @@ enum Command {
     MotorFit(motor_fit::Args),
 }
 
+/// Exit status of a failed run: [`replay::EXIT_PARTIAL`] (3) for the replay of a truncated
+/// record's valid prefix, 2 for every other error.
+pub fn exit_status(e: &anyhow::Error) -> u8 {
+    if e.downcast_ref::<replay::PartialReplay>().is_some() {
+        replay::EXIT_PARTIAL
+    } else {
+        2
+    }
+}
+
 /// Run the chosen subcommand.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
