@@ -8,25 +8,26 @@
 //! decimated trace gives maxima and RMS over the rows it kept.
 
 use super::{Characteristics, CharacteristicsAccumulator, Sample};
+use crate::trace::col;
 use crate::trace::read::{TraceReadError, TraceReader};
 use std::path::{Path, PathBuf};
 
 /// Trace columns of a [`Sample`], in the order of [`Sample`]'s fields.
 pub const SAMPLE_COLUMNS: [&str; 10] = [
-    "sway_along[rad]",
-    "sway_perpendicular[rad]",
-    "rope_elongation[m]",
-    "tower_twist[rad]",
-    "derrick_torque[N*m]",
-    "slew_torque[N*m]",
-    "rope_force[N]",
-    "tower_torque[N*m]",
-    "derrick_power[W]",
-    "slew_power[W]",
+    col::SWAY_ALONG,
+    col::SWAY_PERPENDICULAR,
+    col::ROPE_ELONGATION,
+    col::TOWER_TWIST,
+    col::DERRICK_TORQUE,
+    col::SLEW_TORQUE,
+    col::ROPE_FORCE,
+    col::TOWER_TORQUE,
+    col::DERRICK_POWER,
+    col::SLEW_POWER,
 ];
 
 /// The step-index column; rows at step 0 (the initial state) are not samples.
-pub const STEP_COLUMN: &str = "step[-]";
+pub const STEP_COLUMN: &str = col::STEP;
 
 /// Why Table 1 could not be computed from a trace.
 #[derive(Debug, thiserror::Error)]
@@ -34,6 +35,19 @@ pub enum FromTraceError {
     /// The trace could not be read or lacks a column (the error names file, line and column).
     #[error(transparent)]
     Read(#[from] TraceReadError),
+    /// A value Table 1 needs is NaN or infinite: the row is refused rather than skipped, since
+    /// maxima and RMS would silently ignore it.
+    #[error("trace {path}, line {line}, column `{column}`: {value} is not a finite number; Table 1 cannot be computed over it")]
+    NonFinite {
+        /// The trace file.
+        path: PathBuf,
+        /// 1-based line number (the header is line 1).
+        line: u64,
+        /// The column's header name.
+        column: String,
+        /// The value read.
+        value: f64,
+    },
     /// The trace has rows, but none after the initial state.
     #[error("trace {path}: no samples after the initial state (step 0)")]
     NoSamples {
@@ -81,6 +95,7 @@ impl TraceSamples {
                 return Ok(None);
             };
             self.rows += 1;
+            self.check_finite(line)?;
             let first = std::mem::replace(&mut self.first, false);
             // The initial state: the row at step 0, or the first row of a trace without steps.
             let initial = match self.step {
@@ -113,6 +128,23 @@ impl TraceSamples {
             };
             return Ok(Some((line, s)));
         }
+    }
+
+    /// Refuse a row whose step or sample values are not finite.
+    fn check_finite(&self, line: u64) -> Result<(), FromTraceError> {
+        let used = self.step.iter().copied().chain(self.idx);
+        for i in used {
+            let value = self.row[i];
+            if !value.is_finite() {
+                return Err(FromTraceError::NonFinite {
+                    path: self.reader.path().to_path_buf(),
+                    line,
+                    column: self.reader.header()[i].clone(),
+                    value,
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Whether every sample so far directly followed the previous plant step (`step[-]` rising
