@@ -246,6 +246,10 @@ fn every_single_bit_flip_is_detected_and_never_yields_a_wrong_entry() {
             }
         }
     }
+    eprintln!(
+        "{} bytes: {refused} damaged headers refused, {prefixes} valid prefixes",
+        bytes.len()
+    );
     assert!(
         refused > 100 && prefixes > 1000,
         "{refused} refused, {prefixes} prefixes"

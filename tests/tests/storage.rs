@@ -198,6 +198,7 @@ fn a_full_disk_stops_simulate_naming_the_trace_and_the_report_is_still_written()
     assert!(err.contains("No space left on device"), "{err}");
     let r = json(&report);
     let stopped_at = r["duration_s"].as_f64().unwrap();
+    eprintln!("simulate: stopped at {stopped_at} s: {}", err.trim());
     assert!(
         stopped_at > 0.0 && stopped_at < 2.0,
         "stopped at once, not at the end: {stopped_at} s"
@@ -242,6 +243,7 @@ fn serve_onto_a_full_disk(test: &str, file_flag: &str, file: &str) {
         .as_f64()
         .or_else(|| r["duration_s"].as_f64())
         .expect("report has the run's duration");
+    eprintln!("{file_flag}: stopped at {stopped_at} s: {}", err.trim());
     assert!(
         stopped_at > 0.0 && stopped_at < 3.0,
         "stopped at once, not at the end: {stopped_at} s"
