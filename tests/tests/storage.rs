@@ -204,6 +204,17 @@ fn a_full_disk_stops_simulate_naming_the_trace_and_the_report_is_still_written()
         "stopped at once, not at the end: {stopped_at} s"
     );
     assert!(start.elapsed() < Duration::from_secs(20));
+    // The rows the error says were written are on the disk, as whole lines after the header.
+    let rows: usize = err
+        .split("writing failed after ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no row count in: {err}"));
+    let text = std::fs::read(&trace).unwrap();
+    let lines = text.iter().filter(|&&b| b == b'\n').count();
+    assert_eq!(lines, rows + 1, "header + {rows} rows on the disk");
+    assert!(rows > 0, "part of the trace reached the disk");
     drop(fs);
 }
 

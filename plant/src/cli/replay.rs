@@ -15,6 +15,11 @@ pub const EXIT_PARTIAL: u8 = 3;
 
 /// Arguments of `replay`.
 #[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Exit status: 0 complete record replayed; 3 truncated record (killed \
+    plant, full disk, corruption): its valid prefix replayed, where and why it stops printed; \
+    2 error (nothing replayed)."
+)]
 pub struct Args {
     /// Record file written by `serve --record`.
     record: PathBuf,

@@ -235,7 +235,8 @@ pub enum TraceError {
         /// The OS error of the failed write.
         source: Arc<std::io::Error>,
     },
-    /// The background writer panicked: the file holds the header and `rows_written` rows.
+    /// The background writer panicked: the file holds the header and at least `rows_written`
+    /// rows.
     #[error(
         "trace file {path}: the writer thread panicked ({message}) after {rows_written} rows, {rows_lost} queued rows lost"
     )]

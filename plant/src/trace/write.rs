@@ -35,7 +35,7 @@ pub enum WriterFailure {
 struct Shared {
     /// Set once, before the queue's receiving end is dropped.
     failure: OnceLock<WriterFailure>,
-    /// Rows handed to the OS so far.
+    /// Whole rows handed to the OS so far.
     rows_written: AtomicU64,
 }
 
@@ -266,7 +266,13 @@ fn write_rows(
     let mut text = String::with_capacity(FLUSH_BYTES + 4096);
     let mut pending = 0u64;
     let mut flush = |text: &mut String, pending: &mut u64| -> std::io::Result<()> {
-        sink.write_all(text.as_bytes())?;
+        let (written, result) = write_counting(&mut sink, text.as_bytes());
+        if let Err(e) = result {
+            // The whole lines that reached the OS before the failure are written rows.
+            let lines = text.as_bytes()[..written].iter().filter(|&&b| b == b'\n');
+            rows_written.fetch_add(lines.count() as u64, Ordering::Release);
+            return Err(e);
+        }
         text.clear();
         rows_written.fetch_add(std::mem::take(pending), Ordering::Release);
         Ok(())
@@ -287,6 +293,23 @@ fn write_rows(
     }
     flush(&mut text, &mut pending)?;
     sink.flush()
+}
+
+/// `write_all` that also says how many bytes were written before an error.
+fn write_counting(sink: &mut impl Write, mut buf: &[u8]) -> (usize, std::io::Result<()>) {
+    let mut written = 0;
+    while !buf.is_empty() {
+        match sink.write(buf) {
+            Ok(0) => return (written, Err(std::io::ErrorKind::WriteZero.into())),
+            Ok(n) => {
+                written += n;
+                buf = &buf[n..];
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return (written, Err(e)),
+        }
+    }
+    (written, Ok(()))
 }
 
 fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
