@@ -27,7 +27,7 @@ fn small_params() -> PlantParams {
     p.simulation.control_period_s = 0.01;
     p.slewing_drive.encoder_speed_window_s = 0.01;
     p.derricking_drive.encoder_speed_window_s = 0.01;
-    crane_plant::model::validate::validate(&p).expect("valid parameters");
+    crane_plant::model::validate(&p).expect("valid parameters");
     p
 }
 
