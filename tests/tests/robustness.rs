@@ -873,10 +873,29 @@ fn stale_shared_memory_of_a_crashed_run_never_blocks_the_next_start() {
             shm_after.iter().all(|f| f.ends_with("global_mgmt")),
             "{round}: shared memory left: {shm_after:?}"
         );
+        let orphan = |f: &String| f.ends_with(".event") && !std::path::Path::new(f).is_dir();
         assert!(
-            root_after.iter().all(|f| std::path::Path::new(f).is_dir()),
+            root_after
+                .iter()
+                .all(|f| std::path::Path::new(f).is_dir() || orphan(f)),
             "{round}: static files left: {root_after:?}"
         );
+        if root_after.iter().any(orphan) {
+            // On a loaded machine a process can die between creating an event socket and
+            // registering it; no dead-node cleanup sees such a socket. The next plant start
+            // removes it.
+            let p = inst.spawn_plant(&[]);
+            drop(inst.observer(LONG));
+            let (_, root_next) = instance_files(&inst.name);
+            let left: Vec<&String> = root_after.iter().filter(|f| orphan(f)).collect();
+            assert!(
+                left.iter().all(|f| !root_next.contains(f)),
+                "{round}: the next start left the orphaned sockets {left:?}"
+            );
+            inst.terminate(p);
+            let out = inst.wait(p, LONG);
+            assert!(out.status.success(), "{round}: {}", describe(&out));
+        }
         eprintln!(
             "stale shm ({round}): ran to completion over {} stale shm files and {} static \
              entries",

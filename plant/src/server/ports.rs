@@ -114,7 +114,6 @@ pub enum PortsError {
     },
 }
 
-
 /// The plant's ports.
 pub struct PlantPorts {
     instance: String,
@@ -135,6 +134,26 @@ pub struct PlantPorts {
 fn name(n: &str) -> ServiceName {
     n.try_into()
         .expect("service names of the wire contract are valid")
+}
+
+/// Remove event sockets (`<prefix>*.event`) left in the instance root by a process that died
+/// between creating a listener and registering it, which no dead-node cleanup can find. Call
+/// only while holding the instance lock with no live node on the instance.
+fn remove_orphan_event_sockets(root: Option<&Path>, instance: &str) {
+    let dir = wire::instance_root_in(root, instance);
+    let prefix = wire::instance_prefix(instance);
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with(&prefix)
+            && name.ends_with(".event")
+            && std::fs::remove_file(e.path()).is_ok()
+        {
+            eprintln!("crane-plant: removed the orphaned event socket {dir}{name}");
+        }
+    }
 }
 
 /// Remove what dead nodes of this instance left behind. Returns the number of dead nodes.
@@ -260,6 +279,9 @@ impl PlantPorts {
             // instance has only its node counter, which clients may be using to start.)
             let _ = wire::remove_instance_files_in(root, instance);
             isolation::check_root(root, instance, true)?;
+        }
+        if isolation::live_nodes(&config).is_empty() {
+            remove_orphan_event_sockets(root, instance);
         }
         isolation::probe(instance, &config, OPEN_BOUND)?;
         clean_dead_nodes(&config);
