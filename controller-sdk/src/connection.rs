@@ -83,8 +83,9 @@ const CREATING_THE_NODE: &str = "creating the node";
 /// The shortest bound of the helper-thread open, whatever the connect timeout.
 const MIN_OPEN_BOUND: Duration = Duration::from_millis(250);
 
-/// Remove the resources dead nodes left (a SIGKILLed controller's publisher still counts).
-pub(crate) fn clean_dead_nodes(config: &iceoryx2::config::Config) -> usize {
+/// Remove the resources dead nodes of an instance left (a SIGKILLed controller's publisher
+/// still counts until then). Returns the number of dead nodes found.
+pub fn clean_dead_nodes(config: &iceoryx2::config::Config) -> usize {
     let mut dead = 0;
     let _ = Node::<Ipc>::list(config, |state| {
         if let NodeState::Dead(view) = state {

@@ -6,6 +6,7 @@
 mod probe;
 pub mod qos;
 
+pub use crate::connection::clean_dead_nodes;
 pub use probe::probe;
 
 use crate::clock::effective_uid;

@@ -156,19 +156,6 @@ fn remove_orphan_event_sockets(root: Option<&Path>, instance: &str) {
     }
 }
 
-/// Remove what dead nodes of this instance left behind. Returns the number of dead nodes.
-fn clean_dead_nodes(config: &Config) -> usize {
-    let mut dead = 0;
-    let _ = Node::<Ipc>::list(config, |state| {
-        if let NodeState::Dead(view) = state {
-            dead += 1;
-            let _ = view.try_remove_stale_resources();
-        }
-        CallbackProgression::Continue
-    });
-    dead
-}
-
 fn boxed(e: impl std::error::Error + Send + Sync + 'static) -> TransportError {
     Box::new(e)
 }
@@ -284,7 +271,7 @@ impl PlantPorts {
             remove_orphan_event_sockets(root, instance);
         }
         isolation::probe(instance, &config, OPEN_BOUND)?;
-        clean_dead_nodes(&config);
+        isolation::clean_dead_nodes(&config);
         let o = Opener {
             instance,
             config: &config,
@@ -510,6 +497,6 @@ impl PlantPorts {
 
     /// Remove resources of dead nodes (a killed controller) so a new one can connect.
     pub fn clean_dead_nodes(&self) -> usize {
-        clean_dead_nodes(self.node.config())
+        isolation::clean_dead_nodes(self.node.config())
     }
 }
