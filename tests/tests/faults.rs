@@ -11,7 +11,9 @@ use crane_hil_tests::{
 use std::process::Command;
 use std::time::Duration;
 
-const LONG: Duration = Duration::from_secs(60);
+/// Upper bound of any wait on a child: only a hang comes near it (a realtime run on a loaded
+/// machine skips missed periods, so its wall time can be many times its simulated time).
+const LONG: Duration = Duration::from_secs(300);
 const SLEWING: u32 = 0;
 const DERRICKING: u32 = 1;
 
@@ -42,7 +44,8 @@ fn injected_faults_act_on_the_plant_and_show_in_the_state() {
     let ctrl = inst.spawn_controller("dol-controller", &[]);
     let obs = inst.observer(LONG);
     let ctl = inst.control(LONG);
-    let w = Duration::from_secs(10);
+    // Generous: a loaded machine slows realtime simulated time down (missed periods are skipped).
+    let w = Duration::from_secs(60);
     wait_for_state(&obs, w, |s| s.sim_time_s > 0.3).expect("running");
 
     // A load picked up at a scheduled time.

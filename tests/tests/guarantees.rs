@@ -105,14 +105,19 @@ fn a_realtime_controller_stuck_on_an_old_answer_trips_the_drives() {
     }
     let s = wait_for_state(&conn, Duration::from_secs(5), running).expect("drives run");
     assert!(!timed_out(&s));
-    // Then re-send the answer to one old period, over and over.
-    let stuck = start.elapsed();
+    // Then re-send the answer to one old period, over and over, until the drives trip or
+    // 0.5 s of simulated time (5× the timeout) passed without a trip. The bounds are in
+    // simulated time: a loaded machine slows a realtime plant down (it skips missed periods).
+    let stuck_at = s.sim_time_s;
+    let start = Instant::now();
     let mut seen = None;
-    while start.elapsed() < stuck + Duration::from_millis(1500) {
+    while seen.is_none() && start.elapsed() < Duration::from_secs(60) {
         conn.send(&cmd(last)).unwrap();
         if let Ok(Some(s)) = conn.try_receive() {
             if timed_out(&s) {
-                seen.get_or_insert(s);
+                seen = Some(s);
+            } else if s.sim_time_s > stuck_at + 0.5 {
+                break;
             }
         }
         std::thread::sleep(Duration::from_micros(50));
@@ -144,17 +149,27 @@ fn toggling_pause_and_resume_does_not_mask_a_dead_controller() {
             }
         }
     }
-    // Pause and resume every 20 ms, each shorter than the 100 ms command timeout.
+    // Pause and resume every 20 ms, each shorter than the 100 ms command timeout, until the
+    // drives trip or 0.5 s of simulated time (5× the timeout) passed without a trip.
+    let obs = inst.observer(LONG);
     let start = Instant::now();
-    while start.elapsed() < Duration::from_millis(1500) {
+    let mut dead_at = None;
+    let mut last = None;
+    while start.elapsed() < Duration::from_secs(60) {
         ctl.pause().unwrap();
         std::thread::sleep(Duration::from_millis(20));
         ctl.resume().unwrap();
         std::thread::sleep(Duration::from_millis(20));
+        if let Ok(Some(s)) = obs.try_receive() {
+            let t0 = *dead_at.get_or_insert(s.sim_time_s);
+            let done = timed_out(&s) || s.sim_time_s > t0 + 0.5;
+            last = Some(s);
+            if done {
+                break;
+            }
+        }
     }
-    let obs = inst.observer(LONG);
-    let s = wait_for_state(&obs, Duration::from_secs(5), |s| s.plant_flags == 0)
-        .expect("a running state");
+    let s = last.expect("states while toggling");
     assert!(
         timed_out(&s),
         "a dead controller kept the drives untripped: {:?}",

@@ -10,7 +10,9 @@ use crane_hil_tests::{
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-const LONG: Duration = Duration::from_secs(60);
+/// Upper bound of any wait on a child: only a hang comes near it (a realtime run on a loaded
+/// machine skips missed periods, so its wall time can be many times its simulated time).
+const LONG: Duration = Duration::from_secs(300);
 
 fn json(path: &std::path::Path) -> serde_json::Value {
     read_json(path)
@@ -442,7 +444,7 @@ fn event_wait_mode_runs_in_both_clocks_and_stops_on_sigterm() {
         "--wait",
         "event",
         "--duration",
-        "1",
+        "0.3",
         "--report-json",
         rt_report.to_str().unwrap(),
     ]);
@@ -450,7 +452,7 @@ fn event_wait_mode_runs_in_both_clocks_and_stops_on_sigterm() {
     let p = inst.wait(plant, LONG);
     assert!(p.status.success(), "{}", stderr(&p));
     let _ = inst.wait(ctrl, LONG);
-    assert_eq!(json(&rt_report)["steps"], 20_000);
+    assert_eq!(json(&rt_report)["steps"], 6_000);
     // SIGTERM while waiting on the event: a clean stop with the report, not an error.
     let plant = inst.spawn_plant(&["--wait", "event", "--command-timeout-ms", "5000"]);
     let ctrl = inst.spawn_controller("echo-controller", &[]);

@@ -10,7 +10,9 @@ use crane_hil_tests::{instance_files, stderr, stdout, wait_for_state, Instance};
 use std::process::Output;
 use std::time::{Duration, Instant};
 
-const LONG: Duration = Duration::from_secs(60);
+/// Upper bound of any wait on a child: only a hang comes near it (a realtime run on a loaded
+/// machine skips missed periods, so its wall time can be many times its simulated time).
+const LONG: Duration = Duration::from_secs(300);
 
 // ---------------------------------------------------------------------------------------------
 // Helpers

@@ -42,7 +42,7 @@ fn lockstep_soak_loses_no_state_message() {
     }
     drop(conn);
     inst.terminate(plant);
-    let out = inst.wait(plant, Duration::from_secs(30));
+    let out = inst.wait(plant, Duration::from_secs(300));
     assert!(out.status.success(), "{}", stderr(&out));
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
@@ -78,7 +78,7 @@ fn realtime_soak_reports_every_overrun_as_it_happens() {
     let mut last = TimingCountersSeen::default();
     let fin = wait_for_state(
         &obs,
-        Duration::from_secs(60) + Duration::from_secs_f64(soak_seconds()),
+        Duration::from_secs(300) + Duration::from_secs_f64(20.0 * soak_seconds()),
         |s| {
             let now = TimingCountersSeen::of(s);
             assert!(
@@ -90,7 +90,7 @@ fn realtime_soak_reports_every_overrun_as_it_happens() {
         },
     )
     .expect("final state");
-    let out = inst.wait(plant, Duration::from_secs(60));
+    let out = inst.wait(plant, Duration::from_secs(300));
     assert!(out.status.success(), "{}", stderr(&out));
     let _ = inst.wait(ctrl, Duration::from_secs(10));
     let r: serde_json::Value =

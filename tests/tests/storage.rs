@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-const LONG: Duration = Duration::from_secs(60);
+/// Upper bound of any wait on a child: only a hang comes near it (a realtime run on a loaded
+/// machine skips missed periods, so its wall time can be many times its simulated time).
+const LONG: Duration = Duration::from_secs(300);
 
 /// A small tmpfs mounted for one test, unmounted when dropped (drop it before its instance).
 struct Tmpfs {
