@@ -36,4 +36,21 @@ impl OutputArgs {
             .map_err(|e| anyhow::anyhow!("cannot write report {}: {e}", p.display()))?;
         Ok(Some(p))
     }
+
+    /// A run that stopped before its end: write the report of what ran (nothing computed is
+    /// lost), then the error, saying where it stopped (`what`) and whether the report is
+    /// written.
+    pub fn stopped(
+        &self,
+        report: &impl serde::Serialize,
+        source: impl std::error::Error + Send + Sync + 'static,
+        what: String,
+    ) -> anyhow::Error {
+        let written = match self.write_report(report) {
+            Ok(Some(_)) => "; the report of what ran is written",
+            Ok(None) => "",
+            Err(e) => return e.context(what),
+        };
+        anyhow::Error::new(source).context(format!("{what}{written}"))
+    }
 }

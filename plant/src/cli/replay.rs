@@ -67,16 +67,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             source,
             partial,
         }) => {
-            a.out.write_report(&partial.report)?;
-            return Err(anyhow::Error::new(source).context(format!(
-                "the replay stopped at record entry {index} (t = {:.4} s){}",
-                partial.report.duration_s,
-                if a.out.report_json.is_some() {
-                    "; report of what ran written"
-                } else {
-                    ""
-                }
-            )));
+            let what = format!(
+                "the replay stopped at record entry {index} (t = {:.4} s)",
+                partial.report.duration_s
+            );
+            return Err(a.out.stopped(&partial.report, source, what));
         }
         Err(e) => return Err(e.into()),
     };

@@ -147,14 +147,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         );
     }
     print!("{}", crane_plant::report::format_table(&r.characteristics));
+    if let Some(cause) = stopped {
+        let what = format!(
+            "the run stopped at t = {:.4} s before its end (final state published)",
+            r.duration_s
+        );
+        return Err(a.out.stopped(&report, cause, what));
+    }
     if let Some(p) = a.out.write_report(&report)? {
         println!("report: {}", p.display());
-    }
-    if let Some(cause) = stopped {
-        return Err(anyhow::Error::new(cause).context(format!(
-            "the run stopped at t = {:.4} s before its end (final state published, report written)",
-            r.duration_s
-        )));
     }
     if let Some((rows, dropped)) = report.trace_rows.filter(|(_, d)| *d > 0) {
         eprintln!(

@@ -64,18 +64,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         match r {
             Ok(r) => r,
             Err(ClosedLoopError::Stopped { source, partial }) => {
-                // What ran is reported before the error, so nothing computed is lost.
                 let partial = OfflineResult::from(*partial);
-                a.out.write_report(&partial.report)?;
-                return Err(anyhow::Error::new(source).context(format!(
-                    "the run stopped at t = {:.4} s before its end{}",
-                    partial.report.duration_s,
-                    if a.out.report_json.is_some() {
-                        " (report written)"
-                    } else {
-                        ""
-                    }
-                )));
+                let what = format!(
+                    "the run stopped at t = {:.4} s before its end",
+                    partial.report.duration_s
+                );
+                return Err(a.out.stopped(&partial.report, source, what));
             }
             Err(e) => return Err(e.into()),
         }

@@ -13,6 +13,7 @@ pub use replay::{replay, ReplayError};
 use crate::model::params::GridParams;
 use crate::model::{DriveId, Plant, PlantParams, VoltageCommand};
 use crate::report::RunReport;
+use crate::runtime::Finished;
 use crate::trace::TraceSummary;
 use crane_controller_sdk::blocks::grid::grid_voltage;
 use crane_controller_sdk::controller::DriveCommands;
@@ -88,13 +89,19 @@ pub struct OfflineResult {
     pub trace: Option<TraceSummary>,
 }
 
+impl From<Finished> for OfflineResult {
+    fn from(f: Finished) -> Self {
+        Self {
+            report: f.report,
+            plant: f.plant,
+            trace: f.trace,
+        }
+    }
+}
+
 impl From<ClosedLoopRun> for OfflineResult {
     fn from(r: ClosedLoopRun) -> Self {
-        Self {
-            report: r.finished.report,
-            plant: r.finished.plant,
-            trace: r.finished.trace,
-        }
+        r.finished.into()
     }
 }
 

@@ -1,7 +1,7 @@
 //! Replay of a recorded server run: the recorded control requests, commands and trips fed
 //! through the same per-period core, period by period, without the controller.
 
-use super::{ClosedLoopRun, OfflineResult};
+use super::OfflineResult;
 use crate::model::{ParamError, Plant};
 use crate::record::{Entry, Recording};
 use crate::runtime::{Request, RequestError, Runtime, RuntimeError, RuntimeOptions};
@@ -97,11 +97,7 @@ pub fn replay(
         }
     }
     let (finished, closing) = rt.finish(start.elapsed().as_secs_f64());
-    let result = OfflineResult::from(ClosedLoopRun {
-        finished,
-        last_state: None,
-        periods: 0,
-    });
+    let result = OfflineResult::from(finished);
     let failed = failed.or(closing.err().map(|e| (rec.entries.len(), e)));
     match failed {
         None => Ok(result),
