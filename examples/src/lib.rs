@@ -34,6 +34,38 @@ pub struct CommonArgs {
     /// Print the run summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Crash on purpose: abort the process (SIGABRT, no answer, no clean-up) on the first
+    /// state at or after this simulated time [s]. For tests of what a dead controller does to
+    /// the plant (`scenarios/controller-crash-trips.toml`).
+    #[arg(long, value_name = "S")]
+    pub crash_at: Option<f64>,
+}
+
+/// A controller that aborts the process at a simulated time (`--crash-at`).
+struct CrashAt<'a, C> {
+    inner: &'a mut C,
+    at_s: f64,
+}
+
+impl<C: Controller> Controller for CrashAt<'_, C> {
+    fn init(&mut self, info: &PlantInfo) {
+        self.inner.init(info);
+    }
+
+    fn step(&mut self, state: &PlantState) -> DriveCommands {
+        if state.sim_time_s >= self.at_s {
+            eprintln!(
+                "crashing on purpose at t = {:.4} s (--crash-at {})",
+                state.sim_time_s, self.at_s
+            );
+            std::process::abort();
+        }
+        self.inner.step(state)
+    }
+
+    fn finished(&self, state: &PlantState) -> bool {
+        self.inner.finished(state)
+    }
 }
 
 impl CommonArgs {
@@ -57,7 +89,16 @@ pub fn run_and_report<C: Controller>(
 ) -> anyhow::Result<RunSummary> {
     let opts = args.run_options();
     let conn = PlantConnection::connect(&opts.instance, &opts.connect)?;
-    let result = crane_controller_sdk::controller::run_on(&conn, controller, &opts);
+    let result = match args.crash_at {
+        Some(at_s) => {
+            let mut crashing = CrashAt {
+                inner: controller,
+                at_s,
+            };
+            crane_controller_sdk::controller::run_on(&conn, &mut crashing, &opts)
+        }
+        None => crane_controller_sdk::controller::run_on(&conn, controller, &opts),
+    };
     let summary = match result {
         Ok(s) => s,
         Err(RunError::Receive(ReceiveError::PlantGone { waited, .. })) => {

@@ -1,6 +1,7 @@
 //! Command-line interface: one file per subcommand.
 
 mod bench;
+mod check;
 mod demo;
 mod fault;
 mod monitor;
@@ -48,6 +49,8 @@ enum Command {
     Bench(bench::Args),
     /// Identify T-circuit parameters of an induction motor from catalog data.
     MotorFit(motor_fit::Args),
+    /// Run scenario files (TOML: controller, faults, expectations) for CI, with JUnit XML.
+    Check(check::Args),
 }
 
 /// Exit status of a failed run: [`replay::EXIT_PARTIAL`] (3) for the replay of a truncated
@@ -74,5 +77,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Replay(a) => replay::run(a),
         Command::Monitor(a) => monitor::run(a),
         Command::Fault(a) => fault::run(a),
+        Command::Check(a) => check::run(a),
     }
 }

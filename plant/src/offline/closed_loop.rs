@@ -8,7 +8,7 @@ use crate::runtime::{
     plant_info, Finished, Liveness, Pacing, Runtime, RuntimeError, RuntimeOptions,
 };
 use crate::trace::{TraceError, TraceRecorder};
-use crane_controller_sdk::wire::{self, ControllerCommand, PlantState};
+use crane_controller_sdk::wire::{self, ControlRequest, ControllerCommand, PlantState};
 use crane_controller_sdk::Controller;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -25,16 +25,20 @@ pub struct ClosedLoopOptions {
     pub trace: Option<PathBuf>,
     /// Trace every n-th plant step.
     pub trace_every: u64,
+    /// Control requests (fault injection, wind, load) taken before the first period, as the
+    /// control service takes them: a timed one applies at its simulated time.
+    pub requests: Vec<ControlRequest>,
 }
 
 impl ClosedLoopOptions {
-    /// A run of `duration_s`, 100 ms command timeout, no trace.
+    /// A run of `duration_s`, 100 ms command timeout, no trace, no requests.
     pub fn new(duration_s: f64) -> Self {
         Self {
             duration_s,
             command_timeout_s: 0.1,
             trace: None,
             trace_every: 1,
+            requests: Vec::new(),
         }
     }
 }
@@ -53,6 +57,16 @@ pub enum ClosedLoopError {
     /// The trace file could not be created.
     #[error(transparent)]
     Trace(#[from] TraceError),
+    /// The plant refused a control request of the options.
+    #[error("control request {index} ({request:?}) refused with status {status} (see wire::control::control_status)")]
+    Refused {
+        /// Its position in `ClosedLoopOptions::requests`.
+        index: usize,
+        /// The request.
+        request: ControlRequest,
+        /// `control_status` code.
+        status: u32,
+    },
     /// The run stopped early (trace write error, divergence); what it did until then is in
     /// `partial`.
     #[error("{source}")]
@@ -113,6 +127,16 @@ pub fn closed_loop_with_progress<C: Controller>(
         record: None,
     };
     let mut rt = Runtime::new(plant, runtime_opts)?;
+    for (index, request) in opts.requests.iter().enumerate() {
+        let r = rt.submit(request);
+        if r.status != wire::control::control_status::ACCEPTED {
+            return Err(ClosedLoopError::Refused {
+                index,
+                request: *request,
+                status: r.status,
+            });
+        }
+    }
     let info = plant_info(
         params,
         wire::clock_mode::LOCKSTEP,

@@ -117,6 +117,7 @@ pub fn simulate(
         command_timeout_s: 0.1,
         trace: opts.trace.clone(),
         trace_every: opts.trace_every,
+        requests: Vec::new(),
     };
     let mut grid = GridSource::new(&params.grid);
     closed_loop_with_progress(&mut grid, params, &loop_opts, progress).map(OfflineResult::from)
