@@ -265,7 +265,9 @@ fn run_processes(
         let r = control
             .request(&e.request(), Duration::from_secs(30))
             .map_err(|err| format!("event[{k}] (at-s = {}): {err}", e.at_s()))?;
-        if r.request_id == 0 {
+        // An immediate answer (id 0) applies at the next period boundary: in time only while
+        // the plant has not passed the event's time.
+        if r.request_id == 0 && r.sim_time_s > e.at_s() {
             return Err(format!(
                 "event[{k}] (at-s = {}) came too late: the plant was already at t = {:.4} s",
                 e.at_s(),
