@@ -173,10 +173,12 @@ pub fn run_scenario(s: &Scenario, setup: &RunSetup) -> ScenarioOutcome {
     if let Err(e) = run_processes(s, setup, &mut out, start) {
         out.errors.push(e);
     }
-    let _ = crane_controller_sdk::wire::remove_instance_files_in(
-        setup.root.as_deref(),
-        &setup.instance,
-    );
+    // Both children are reaped: nothing of the instance is in use any more (its lock file
+    // too: instance names of check runs are never reused).
+    let root = setup.root.as_deref();
+    let _ = crane_controller_sdk::wire::remove_instance_files_in(root, &setup.instance);
+    let lock = crane_controller_sdk::wire::root_dir(root).join(format!("{}.lock", setup.instance));
+    let _ = std::fs::remove_file(lock);
     out.wall_s = start.elapsed().as_secs_f64();
     out
 }

@@ -1,0 +1,366 @@
+//! `crane-plant check` as a user's CI runs it: scenario files against real controller
+//! processes, exit status, the measured values in the output and in the JUnit XML, crashes
+//! failing their scenario only, `--jobs` not changing results, bad files refused by key,
+//! kept artifacts that replay bit for bit, and the in-process API agreeing with the process
+//! run.
+
+use crane_examples::vf::{VfController, VfSettings};
+use crane_hil_tests::{
+    assert_identical_traces, bin, instance_files, read_json, replay, stderr, stdout, Instance,
+};
+use crane_plant::check::{run_in_process, Measured, Scenario};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+/// Run `crane-plant check ARGS...`.
+fn check(args: &[&str]) -> Output {
+    check_with_pid(args).0
+}
+
+/// Run `crane-plant check ARGS...`; also its process id (its instances are `ck<pid>-<k>`).
+fn check_with_pid(args: &[&str]) -> (Output, u32) {
+    let child = Command::new(bin("crane-plant"))
+        .arg("check")
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("crane-plant check starts");
+    let pid = child.id();
+    (
+        child.wait_with_output().expect("crane-plant check runs"),
+        pid,
+    )
+}
+
+fn write(inst: &Instance, file: &str, text: &str) -> PathBuf {
+    let p = inst.path(file);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A short DOL run with a load change and a wind gust, and `expect` appended.
+fn dol_scenario(name: &str, duration: f64, expect: &str) -> String {
+    format!(
+        r#"name = "{name}"
+duration-s = {duration}
+
+[controller]
+command = ["dol-controller", "--instance", "{{instance}}"]
+
+[[event]]
+at-s = 0.1
+request = "load-mass"
+kg = 6500.0
+
+[[event]]
+at-s = 0.2
+request = "wind"
+torque-nm = 3e4
+radial-n = 400.0
+
+{expect}
+"#
+    )
+}
+
+const PASSING: &str = r#"
+[[expect]]
+no-trips = true
+
+[[expect]]
+signal = "load_mass[kg]"
+after-s = 0.11
+min = 6500.0
+max = 6500.0
+
+[[expect]]
+key = "energy.residual_rel"
+min = -1e-6
+max = 1e-6
+"#;
+
+const UNMEETABLE: &str = r#"
+[[expect]]
+key = "characteristics.derrick_motor_torque_max_nm"
+max = 1.0
+"#;
+
+#[test]
+fn a_passing_scenario_passes_and_prints_each_expectation_with_its_measured_value() {
+    let inst = Instance::new("check-pass");
+    let f = write(&inst, "ok.toml", &dol_scenario("passes", 0.4, PASSING));
+    let xml = inst.path("j.xml");
+    let out = check(&[s(&f), "--junit", s(&xml)]);
+    let text = stdout(&out);
+    assert!(out.status.success(), "{text}\n{}", stderr(&out));
+    assert!(
+        text.contains("PASS no drive trips: measured no trip"),
+        "{text}"
+    );
+    assert!(
+        text.contains("PASS load_mass[kg] for t in [0.11, 0.4] s: each sample in [6500, 6500]: measured [6500, 6500]"),
+        "{text}"
+    );
+    assert!(text.contains("1 passed, 0 failed of 1 scenarios"), "{text}");
+    let x = std::fs::read_to_string(&xml).unwrap();
+    assert!(
+        x.contains(r#"tests="1""#) && x.contains(r#"failures="0""#),
+        "{x}"
+    );
+}
+
+#[test]
+fn an_unmeetable_expectation_fails_with_the_measured_value_in_the_message_and_the_xml() {
+    let inst = Instance::new("check-fail");
+    let f = write(
+        &inst,
+        "bad.toml",
+        &dol_scenario("cannot pass", 0.4, UNMEETABLE),
+    );
+    let (xml, kept) = (inst.path("j.xml"), inst.path("kept"));
+    let out = check(&[s(&f), "--junit", s(&xml), "--keep-failed", s(&kept)]);
+    let text = stdout(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}\n{}", stderr(&out));
+    // The measured value is the report's, printed exactly.
+    let report = read_json(&kept.join("bad").join("report.json"));
+    let torque = report["characteristics"]["derrick_motor_torque_max_nm"]
+        .as_f64()
+        .unwrap();
+    assert!(torque > 100.0, "a DOL start: {torque}");
+    let line =
+        format!("FAIL report characteristics.derrick_motor_torque_max_nm <= 1: measured {torque}");
+    assert!(text.contains(&line), "{line}\n{text}");
+    let x = std::fs::read_to_string(&xml).unwrap();
+    assert!(x.contains(r#"failures="1""#), "{x}");
+    let escaped = line.replace("<=", "&lt;=");
+    assert!(
+        x.contains(&format!(r#"<failure message="{escaped}""#)),
+        "{escaped}\n{x}"
+    );
+}
+
+#[test]
+fn a_crashing_controller_fails_its_scenario_and_the_others_still_run() {
+    let inst = Instance::new("check-crash");
+    let crash = dol_scenario("crashes", 0.6, PASSING)
+        .replace(r#""{instance}"]"#, r#""{instance}", "--crash-at", "0.3"]"#);
+    write(&inst, "a-crash.toml", &crash);
+    write(
+        &inst,
+        "b-ok.toml",
+        &dol_scenario("runs after", 0.4, PASSING),
+    );
+    let xml = inst.path("j.xml");
+    let (out, pid) = check_with_pid(&[s(&inst.dir), "--junit", s(&xml), "--jobs", "1"]);
+    let text = stdout(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}\n{}", stderr(&out));
+    // Nothing of either instance is left: shared memory, static files, lock file.
+    for k in 0..2 {
+        let name = format!("ck{pid}-{k}");
+        assert_eq!(instance_files(&name), (vec![], vec![]), "{name}");
+        let lock = crane_controller_sdk::wire::root_dir(None).join(format!("{name}.lock"));
+        assert!(!lock.exists(), "{}", lock.display());
+    }
+    assert!(
+        text.contains("ERROR the controller crashed (killed by signal 6)"),
+        "{text}"
+    );
+    // The plant tripped the drives when its controller died: no-trips fails with the time.
+    assert!(
+        text.contains("FAIL no drive trips: measured slewing drive tripped at t = 0.3"),
+        "{text}"
+    );
+    assert!(text.contains("1 passed, 1 failed of 2 scenarios"), "{text}");
+    let x = std::fs::read_to_string(&xml).unwrap();
+    assert!(
+        x.contains(r#"tests="2""#) && x.contains(r#"errors="1""#),
+        "{x}"
+    );
+    assert!(x.contains("<error message=\"the controller crashed"), "{x}");
+}
+
+/// Trace files of every kept scenario in `dir`, by scenario.
+fn kept_traces(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path().join("trace.csv"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn jobs_2_gives_the_same_results_as_jobs_1_for_lockstep_scenarios() {
+    let inst = Instance::new("check-jobs");
+    // Every scenario fails on purpose, so that --keep-failed keeps every trace to compare.
+    for (k, controller) in ["dol-controller", "vf-controller", "foc-controller"]
+        .iter()
+        .enumerate()
+    {
+        let text = dol_scenario(&format!("jobs {k}"), 0.5, &format!("{PASSING}{UNMEETABLE}"))
+            .replace("dol-controller", controller);
+        write(&inst, &format!("s{k}.toml"), &text);
+    }
+    let lines = |jobs: &str, kept: &Path| {
+        let out = check(&[s(&inst.dir), "--jobs", jobs, "--keep-failed", s(kept)]);
+        assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+        stdout(&out)
+            .lines()
+            .filter(|l| {
+                let l = l.trim_start();
+                l.starts_with("PASS ") || l.starts_with("FAIL ") || l.starts_with("ERROR ")
+            })
+            .map(String::from)
+            .collect::<Vec<_>>()
+    };
+    let (k1, k2) = (inst.path("kept1"), inst.path("kept2"));
+    let one = lines("1", &k1);
+    let two = lines("2", &k2);
+    assert_eq!(one.len(), 3 * 4, "{one:#?}");
+    assert_eq!(one, two, "the measured values do not depend on --jobs");
+    let (t1, t2) = (kept_traces(&k1), kept_traces(&k2));
+    assert_eq!(t1.len(), 3);
+    for (a, b) in t1.iter().zip(&t2) {
+        assert_identical_traces(a, b);
+    }
+}
+
+#[test]
+fn a_bad_scenario_is_refused_naming_the_file_and_the_key() {
+    let inst = Instance::new("check-bad");
+    let cases = [
+        (
+            "top.toml",
+            "duration = 3.0\n".to_string() + &dol_scenario("x", 1.0, PASSING),
+            "duration",
+        ),
+        (
+            "event.toml",
+            dol_scenario("x", 1.0, PASSING).replace("radial-n = 400.0", "speed-m-s = 12.0"),
+            "speed-m-s",
+        ),
+        (
+            "expect.toml",
+            dol_scenario(
+                "x",
+                1.0,
+                "[[expect]]\nsignal = \"derrick_speed[rad/s]\"\nmaxx = 1.0\n",
+            ),
+            "maxx",
+        ),
+        (
+            "column.toml",
+            dol_scenario(
+                "x",
+                1.0,
+                "[[expect]]\nsignal = \"derrick_speed\"\nmax = 1.0\n",
+            ),
+            "expect[0].signal",
+        ),
+        (
+            "bench.toml",
+            dol_scenario("x", 1.0, PASSING) + "\n[bench]\nperiods = 1000\n",
+            "[bench] table is planned",
+        ),
+        (
+            "late.toml",
+            dol_scenario("x", 0.15, PASSING),
+            "event[1].at-s",
+        ),
+    ];
+    for (file, text, key) in cases {
+        let f = write(&inst, file, &text);
+        let out = check(&[s(&f)]);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{file}: {err}");
+        assert!(err.contains(file) && err.contains(key), "{file}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn kept_artifacts_of_a_failed_scenario_replay_bit_for_bit() {
+    let inst = Instance::new("check-keep");
+    let text = dol_scenario("replays", 0.6, UNMEETABLE).replace(
+        "duration-s = 0.6",
+        "duration-s = 0.6\ntrace-rate-hz = 20000.0",
+    ) + "\n[[event]]\nat-s = 0.3\nrequest = \"phase-loss\"\ndrive = \"derricking\"\n";
+    let f = write(&inst, "keep.toml", &text);
+    let kept = inst.path("kept");
+    let out = check(&[s(&f), "--keep-failed", s(&kept)]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let dir = kept.join("keep");
+    assert!(stdout(&out).contains(&format!("kept: {}", dir.display())));
+    for file in [
+        "trace.csv",
+        "run.rec",
+        "report.json",
+        "plant.err",
+        "controller.err",
+    ] {
+        assert!(dir.join(file).exists(), "{file} kept");
+    }
+    let (b, rb) = (inst.path("replay.csv"), inst.path("replay.json"));
+    assert!(replay(&dir.join("run.rec"), &b, &rb).contains("3 control requests"));
+    let trace = assert_identical_traces(&dir.join("trace.csv"), &b);
+    assert_eq!(
+        trace.lines().count(),
+        12_001 + 1,
+        "header + every plant step"
+    );
+    let (ja, jb) = (read_json(&dir.join("report.json")), read_json(&rb));
+    assert_eq!(ja["characteristics"], jb["characteristics"]);
+    assert_eq!(ja["energy"], jb["energy"]);
+}
+
+#[test]
+fn the_in_process_api_measures_what_the_process_run_measures() {
+    let inst = Instance::new("check-api");
+    let expect = r#"
+[[expect]]
+key = "characteristics.rope_force_max_n"
+max = 1e9
+
+[[expect]]
+signal = "derrick_speed[rad/s]"
+of = "mean"
+after-s = 0.5
+max = 1e9
+
+[[expect]]
+key = "counters.commands_on_time"
+min = 1.0
+"#;
+    let text = dol_scenario("api", 1.0, expect).replace("dol-controller", "vf-controller");
+    let f = write(&inst, "api.toml", &text);
+    let kept = inst.path("kept");
+    let failing = write(&inst, "api-fail.toml", &(text.clone() + UNMEETABLE));
+    let out = check(&[s(&failing), "--keep-failed", s(&kept)]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let scenario = Scenario::load(&f).unwrap();
+    // vf-controller's defaults.
+    let drive = |ramp_time_s| VfSettings {
+        target_speed_rad_s: 95.0,
+        ramp_time_s,
+        boost_v: 25.0,
+        ..VfSettings::default()
+    };
+    let outcome = run_in_process(&scenario, &mut VfController::new(drive(8.0), drive(3.0)));
+    assert!(outcome.passed(), "{:?}", outcome.failures());
+    let printed = stdout(&out);
+    for r in &outcome.results {
+        let line = r.to_string();
+        assert!(
+            printed.contains(&line),
+            "in-process `{line}` not in\n{printed}"
+        );
+        assert!(matches!(r.measured, Measured::Value(_)));
+    }
+    assert!(printed.contains("counters.commands_on_time >= 1: measured 10000"));
+}
