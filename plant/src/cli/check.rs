@@ -173,6 +173,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .collect();
     if let Some(p) = &a.junit {
         let xml = junit_xml(&done)?;
+        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+        }
         std::fs::write(p, xml).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", p.display()))?;
         println!("junit: {}", p.display());
     }
