@@ -364,3 +364,80 @@ min = 1.0
     }
     assert!(printed.contains("counters.commands_on_time >= 1: measured 10000"));
 }
+
+#[test]
+fn a_hung_run_is_killed_at_its_timeout_and_leaves_nothing_behind() {
+    let inst = Instance::new("check-hang");
+    // A "controller" that never connects: the lockstep plant waits at period 0 for ever.
+    let text = dol_scenario("hangs", 1.0, PASSING)
+        .replace(
+            r#"command = ["dol-controller", "--instance", "{instance}"]"#,
+            r#"command = ["sleep", "600"]"#,
+        )
+        .replace("duration-s = 1", "timeout-s = 3.0\nduration-s = 1");
+    let f = write(&inst, "hang.toml", &text);
+    let xml = inst.path("j.xml");
+    let (out, pid) = check_with_pid(&[s(&f), "--junit", s(&xml)]);
+    let text = stdout(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}\n{}", stderr(&out));
+    assert!(
+        text.contains(
+            "ERROR timed out after 3 s (timeout-s) before the plant ended; both processes killed"
+        ),
+        "{text}"
+    );
+    let name = format!("ck{pid}-0");
+    assert_eq!(instance_files(&name), (vec![], vec![]), "{name}");
+    // Both children are gone: no process has the scenario's instance on its command line.
+    let procs = std::fs::read_dir("/proc").unwrap().flatten().filter(|e| {
+        std::fs::read(e.path().join("cmdline"))
+            .map(|c| String::from_utf8_lossy(&c).contains(&name))
+            .unwrap_or(false)
+    });
+    assert_eq!(procs.count(), 0, "a child of {name} survived");
+    assert!(std::fs::read_to_string(&xml)
+        .unwrap()
+        .contains("<error message=\"timed out"));
+}
+
+#[test]
+fn a_realtime_scenario_runs_paced_and_takes_its_events() {
+    let inst = Instance::new("check-rt");
+    // Inverters off (echo-controller without --enable): nothing a late command can trip; the
+    // drives' watchdog is kept out with a generous command timeout. Bounded in simulated time.
+    let text = r#"name = "realtime"
+duration-s = 1.0
+clock = "realtime"
+command-timeout-ms = 5000.0
+
+[controller]
+command = ["echo-controller", "--instance", "{instance}"]
+
+[[event]]
+at-s = 0.7
+request = "load-mass"
+kg = 7000.0
+
+[[expect]]
+signal = "load_mass[kg]"
+after-s = 0.75
+min = 7000.0
+max = 7000.0
+
+[[expect]]
+key = "counters.commands_received"
+min = 1.0
+
+[[expect]]
+key = "wakeup_latency_ns.count"
+min = 1.0
+
+[[expect]]
+no-trips = true
+"#;
+    let f = write(&inst, "rt.toml", text);
+    let out = check(&[s(&f)]);
+    let text = stdout(&out);
+    assert!(out.status.success(), "{text}\n{}", stderr(&out));
+    assert!(text.contains("1 realtime,"), "{text}");
+}
