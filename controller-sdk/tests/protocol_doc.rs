@@ -20,9 +20,12 @@ use core::mem::{align_of, offset_of, size_of};
 use crane_controller_sdk::wire::control::{
     control_kind, control_status, crane_injected, drive_id, injected,
 };
-use crane_controller_sdk::wire::controller_to_plant::drive_flags;
+use crane_controller_sdk::wire::controller_to_plant::{command_mode, drive_flags};
 use crane_controller_sdk::wire::location;
-use crane_controller_sdk::wire::plant_to_controller::{command_flags, fault, plant_flags, status};
+use crane_controller_sdk::wire::plant_info::inverter_model;
+use crane_controller_sdk::wire::plant_to_controller::{
+    brake_state, command_flags, fault, plant_flags, status,
+};
 use crane_controller_sdk::wire::{
     self, clock_mode, qos, service_name, wait_mode, ControlRequest, ControlResponse,
     ControllerCommand, CraneInfo, CraneState, DriveCommand, DriveInfo, DriveState, PlantInfo,
@@ -103,10 +106,14 @@ fn code_layouts() -> Vec<CodeLayout> {
             encoder_angle_rad: f64,
             encoder_speed_rad_s: f64,
             dc_link_voltage_v: f64,
+            current_sample_time_s: f64,
+            chopper_duty: f64,
             status: u32,
             fault: u32,
             command_flags: u32,
             injected_faults: u32,
+            brake_state: u32,
+            command_mode: u32,
             rotor_flux_alpha_wb: f64,
             rotor_flux_beta_wb: f64,
             torque_nm: f64,
@@ -115,6 +122,8 @@ fn code_layouts() -> Vec<CodeLayout> {
             power_w: f64,
             rotor_speed_rad_s: f64,
             rotor_angle_rad: f64,
+            dc_link_true_voltage_v: f64,
+            rectifier_current_a: f64,
         }),
         layout!(CraneState {
             alpha_rad: f64,
@@ -148,6 +157,10 @@ fn code_layouts() -> Vec<CodeLayout> {
             trace_rows_dropped: u64,
             last_wakeup_latency_ns: u64,
             max_wakeup_latency_ns: u64,
+            overruns_woken_late: u64,
+            overruns_work_too_long: u64,
+            overruns_waited_for_command: u64,
+            skipped_periods: u64,
         }),
         layout!(ControllerCommand {
             answers_period: u64,
@@ -156,10 +169,16 @@ fn code_layouts() -> Vec<CodeLayout> {
             derricking: DriveCommand,
         }),
         layout!(DriveCommand {
+            mode: u32,
+            flags: u32,
             u_alpha_v: f64,
             u_beta_v: f64,
-            flags: u32,
-            _reserved: u32,
+            phasor_amplitude_v: f64,
+            phasor_angle_rad: f64,
+            phasor_speed_rad_s: f64,
+            duty_a: f64,
+            duty_b: f64,
+            duty_c: f64,
         }),
         layout!(PlantInfo {
             protocol_version: u32,
@@ -175,10 +194,14 @@ fn code_layouts() -> Vec<CodeLayout> {
             crane: CraneInfo,
             slewing_command_delay_periods: u32,
             derricking_command_delay_periods: u32,
+            grid_line_voltage_v: f64,
+            grid_frequency_hz: f64,
         }),
         layout!(DriveInfo {
             pole_pairs: u32,
             encoder_counts_per_rev: u32,
+            inverter_model: u32,
+            dc_link_shared: u32,
             stator_resistance_ohm: f64,
             rotor_resistance_ohm: f64,
             stator_leakage_inductance_h: f64,
@@ -193,6 +216,18 @@ fn code_layouts() -> Vec<CodeLayout> {
             voltage_limit_v: f64,
             overcurrent_trip_a: f64,
             encoder_speed_window_s: f64,
+            rotor_inertia_kgm2: f64,
+            grid_direction: f64,
+            carrier_frequency_hz: f64,
+            dead_time_s: f64,
+            dc_link_capacitance_f: f64,
+            overvoltage_trip_v: f64,
+            undervoltage_trip_v: f64,
+            chopper_on_v: f64,
+            chopper_off_v: f64,
+            chopper_resistance_ohm: f64,
+            brake_engage_delay_s: f64,
+            brake_release_delay_s: f64,
         }),
         layout!(CraneInfo {
             load_mass_kg: f64,
@@ -289,6 +324,23 @@ fn code_constants() -> Vec<(&'static str, Value)> {
         ("fault::OVERCURRENT", int(fault::OVERCURRENT)),
         ("fault::COMMAND_TIMEOUT", int(fault::COMMAND_TIMEOUT)),
         ("fault::LIMIT_SWITCH", int(fault::LIMIT_SWITCH)),
+        ("fault::OVERVOLTAGE", int(fault::OVERVOLTAGE)),
+        ("fault::UNDERVOLTAGE", int(fault::UNDERVOLTAGE)),
+        ("brake_state::ENGAGED", int(brake_state::ENGAGED)),
+        ("brake_state::RELEASING", int(brake_state::RELEASING)),
+        ("brake_state::RELEASED", int(brake_state::RELEASED)),
+        ("brake_state::ENGAGING", int(brake_state::ENGAGING)),
+        (
+            "command_mode::ALPHA_BETA_HOLD",
+            int(command_mode::ALPHA_BETA_HOLD),
+        ),
+        (
+            "command_mode::ROTATING_PHASOR",
+            int(command_mode::ROTATING_PHASOR),
+        ),
+        ("command_mode::DUTY_CYCLES", int(command_mode::DUTY_CYCLES)),
+        ("inverter_model::AVERAGE", int(inverter_model::AVERAGE)),
+        ("inverter_model::SWITCHING", int(inverter_model::SWITCHING)),
         ("command_flags::CLAMPED", int(command_flags::CLAMPED)),
         ("command_flags::REJECTED", int(command_flags::REJECTED)),
         ("plant_flags::FINAL", int(plant_flags::FINAL)),

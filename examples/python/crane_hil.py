@@ -51,7 +51,7 @@ _u64 = ctypes.c_uint64
 # --------------------------------------------------------------------------------------------
 
 #: wire::PROTOCOL_VERSION
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 
 #: wire::clock_mode
 CLOCK_LOCKSTEP = 0
@@ -72,12 +72,22 @@ FAULT_NONE = 0
 FAULT_OVERCURRENT = 1
 FAULT_COMMAND_TIMEOUT = 2
 FAULT_LIMIT_SWITCH = 3
+FAULT_OVERVOLTAGE = 4
+FAULT_UNDERVOLTAGE = 5
 FAULT_NAMES = {
     FAULT_NONE: "NONE",
     FAULT_OVERCURRENT: "OVERCURRENT",
     FAULT_COMMAND_TIMEOUT: "COMMAND_TIMEOUT",
     FAULT_LIMIT_SWITCH: "LIMIT_SWITCH",
+    FAULT_OVERVOLTAGE: "OVERVOLTAGE",
+    FAULT_UNDERVOLTAGE: "UNDERVOLTAGE",
 }
+
+#: plant_to_controller::brake_state (DriveState.brake_state)
+BRAKE_ENGAGED = 0
+BRAKE_RELEASING = 1
+BRAKE_RELEASED = 2
+BRAKE_ENGAGING = 3
 
 #: plant_to_controller::command_flags (DriveState.command_flags)
 COMMAND_CLAMPED = 1 << 0
@@ -90,6 +100,15 @@ PLANT_PAUSED = 1 << 1  # simulated time stands still: do not answer this state
 #: controller_to_plant::drive_flags (DriveCommand.flags)
 DRIVE_ENABLE = 1 << 0
 DRIVE_FAULT_RESET = 1 << 1
+
+#: controller_to_plant::command_mode (DriveCommand.mode)
+COMMAND_MODE_ALPHA_BETA_HOLD = 0
+COMMAND_MODE_ROTATING_PHASOR = 1
+COMMAND_MODE_DUTY_CYCLES = 2
+
+#: plant_info::inverter_model (DriveInfo.inverter_model)
+INVERTER_AVERAGE = 0
+INVERTER_SWITCHING = 1
 
 #: control::injected (DriveState.injected_faults)
 INJECTED_PHASE_LOSS = 1 << 0  # inverter phase a open
@@ -202,10 +221,14 @@ class DriveState(_Plain):
         ("encoder_angle_rad", _f64),
         ("encoder_speed_rad_s", _f64),
         ("dc_link_voltage_v", _f64),
+        ("current_sample_time_s", _f64),
+        ("chopper_duty", _f64),
         ("status", _u32),
         ("fault", _u32),
         ("command_flags", _u32),
         ("injected_faults", _u32),  # INJECTED_* bits
+        ("brake_state", _u32),
+        ("command_mode", _u32),
         # simulation truth
         ("rotor_flux_alpha_wb", _f64),
         ("rotor_flux_beta_wb", _f64),
@@ -215,11 +238,13 @@ class DriveState(_Plain):
         ("power_w", _f64),
         ("rotor_speed_rad_s", _f64),
         ("rotor_angle_rad", _f64),
+        ("dc_link_true_voltage_v", _f64),
+        ("rectifier_current_a", _f64),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "crane_hil.DriveState.v1"
+        return "crane_hil.DriveState.v2"
 
 
 class CraneState(_Plain):
@@ -266,11 +291,15 @@ class TimingCounters(_Plain):
         ("trace_rows_dropped", _u64),
         ("last_wakeup_latency_ns", _u64),
         ("max_wakeup_latency_ns", _u64),
+        ("overruns_woken_late", _u64),
+        ("overruns_work_too_long", _u64),
+        ("overruns_waited_for_command", _u64),
+        ("skipped_periods", _u64),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "crane_hil.TimingCounters.v1"
+        return "crane_hil.TimingCounters.v2"
 
 
 class PlantState(_Plain):
@@ -293,37 +322,43 @@ class PlantState(_Plain):
 
     @staticmethod
     def type_name() -> str:
-        return "crane_hil.PlantState.v1"
+        return "crane_hil.PlantState.v2"
 
 
 class DriveCommand(_Plain):
     """Stator voltage reference of one drive (amplitude-invariant αβ frame)."""
 
     _fields_ = [
+        ("mode", _u32),  # COMMAND_MODE_*
+        ("flags", _u32),
         ("u_alpha_v", _f64),
         ("u_beta_v", _f64),
-        ("flags", _u32),
-        ("_reserved", _u32),
+        ("phasor_amplitude_v", _f64),
+        ("phasor_angle_rad", _f64),
+        ("phasor_speed_rad_s", _f64),
+        ("duty_a", _f64),
+        ("duty_b", _f64),
+        ("duty_c", _f64),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "crane_hil.DriveCommand.v1"
+        return "crane_hil.DriveCommand.v2"
 
     @classmethod
     def enabled(cls, u_alpha_v: float, u_beta_v: float) -> "DriveCommand":
-        """An enabled drive with voltage (u_α, u_β) [V]."""
-        return cls(u_alpha_v, u_beta_v, DRIVE_ENABLE, 0)
+        """An enabled drive with voltage (u_α, u_β) [V] (mode αβ hold)."""
+        return cls(mode=COMMAND_MODE_ALPHA_BETA_HOLD, flags=DRIVE_ENABLE, u_alpha_v=u_alpha_v, u_beta_v=u_beta_v)
 
     @classmethod
     def disabled(cls) -> "DriveCommand":
         """Inverter off, brake engaged."""
-        return cls(0.0, 0.0, 0, 0)
+        return cls()
 
     @classmethod
     def fault_reset(cls) -> "DriveCommand":
         """Inverter off and acknowledge a latched fault."""
-        return cls(0.0, 0.0, DRIVE_FAULT_RESET, 0)
+        return cls(flags=DRIVE_FAULT_RESET)
 
 
 class ControllerCommand(_Plain):
@@ -338,7 +373,7 @@ class ControllerCommand(_Plain):
 
     @staticmethod
     def type_name() -> str:
-        return "crane_hil.ControllerCommand.v1"
+        return "crane_hil.ControllerCommand.v2"
 
 
 class DriveInfo(_Plain):
@@ -347,6 +382,8 @@ class DriveInfo(_Plain):
     _fields_ = [
         ("pole_pairs", _u32),
         ("encoder_counts_per_rev", _u32),
+        ("inverter_model", _u32),
+        ("dc_link_shared", _u32),
         ("stator_resistance_ohm", _f64),
         ("rotor_resistance_ohm", _f64),
         ("stator_leakage_inductance_h", _f64),
@@ -361,11 +398,23 @@ class DriveInfo(_Plain):
         ("voltage_limit_v", _f64),
         ("overcurrent_trip_a", _f64),
         ("encoder_speed_window_s", _f64),
+        ("rotor_inertia_kgm2", _f64),
+        ("grid_direction", _f64),
+        ("carrier_frequency_hz", _f64),
+        ("dead_time_s", _f64),
+        ("dc_link_capacitance_f", _f64),
+        ("overvoltage_trip_v", _f64),
+        ("undervoltage_trip_v", _f64),
+        ("chopper_on_v", _f64),
+        ("chopper_off_v", _f64),
+        ("chopper_resistance_ohm", _f64),
+        ("brake_engage_delay_s", _f64),
+        ("brake_release_delay_s", _f64),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "crane_hil.DriveInfo.v1"
+        return "crane_hil.DriveInfo.v2"
 
 
 class CraneInfo(_Plain):
@@ -411,11 +460,13 @@ class PlantInfo(_Plain):
         ("crane", CraneInfo),
         ("slewing_command_delay_periods", _u32),
         ("derricking_command_delay_periods", _u32),
+        ("grid_line_voltage_v", _f64),
+        ("grid_frequency_hz", _f64),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "crane_hil.PlantInfo.v1"
+        return "crane_hil.PlantInfo.v2"
 
 
 class ControlRequest(_Plain):
@@ -454,17 +505,17 @@ class ControlResponse(_Plain):
 # implicit padding), as in the Rust test `payload_sizes_are_fixed_and_8_byte_aligned` and
 # docs/protocol.md. iceoryx2 compares the top-level type name, size and alignment: a wrong size
 # fails opening the plant's services with IncompatibleTypes (checked: a 600-byte PlantState is
-# refused, the 568-byte one accepted).
+# refused, the right size accepted).
 _SIZES = {
-    DriveState: 16 * 8 + 4 * 4,  # 144
+    DriveState: 20 * 8 + 6 * 4,  # 184
     CraneState: 17 * 8,  # 136
-    TimingCounters: 12 * 8,  # 96
-    PlantState: 48 + 2 * 144 + 136 + 96,  # 568
-    DriveCommand: 24,
-    ControllerCommand: 16 + 2 * 24,  # 64
-    DriveInfo: 8 + 14 * 8,  # 120
+    TimingCounters: 16 * 8,  # 128
+    PlantState: 48 + 2 * 184 + 136 + 128,  # 680
+    DriveCommand: 8 + 8 * 8,  # 72
+    ControllerCommand: 16 + 2 * 72,  # 160
+    DriveInfo: 16 + 26 * 8,  # 224
     CraneInfo: 15 * 8,  # 120
-    PlantInfo: 48 + 2 * 120 + 120 + 8,  # 416
+    PlantInfo: 48 + 2 * 224 + 120 + 8 + 16,  # 640
     ControlRequest: 8 + 4 * 8,  # 40
     ControlResponse: 8 + 2 * 8,  # 24
 }

@@ -9,7 +9,7 @@ use crane_controller_sdk::wire::{ControlRequest, ControllerCommand, DriveCommand
 use crane_plant::model::PlantParams;
 use crane_plant::record::{
     encode, encode_control, flush_periods, read, read_from, Entry, HeaderProblem, PeriodEntry,
-    RecordEnd, RecordError, RecordWriter, Recording, Truncation, TruncationReason,
+    RecordEnd, RecordError, RecordWriter, Recording, Truncation, TruncationReason, ENTRY_BYTES,
     FRAME_HEADER_BYTES, HEADER_FIXED_BYTES, MAX_CHUNK_ENTRIES, MAX_FLUSH_PERIODS,
 };
 use std::path::{Path, PathBuf};
@@ -52,10 +52,16 @@ fn command(k: u64) -> ControllerCommand {
         send_monotonic_ns: 1_000 * k + 7,
         slewing: DriveCommand::enabled(0.5 * k as f64, -(k as f64)),
         derricking: DriveCommand {
+            mode: (k % 3) as u32,
+            flags: (k % 4) as u32,
             u_alpha_v: -0.0,
             u_beta_v: 1e300 / (k as f64 + 1.0),
-            flags: (k % 4) as u32,
-            _reserved: 0,
+            phasor_amplitude_v: k as f64,
+            phasor_angle_rad: -(k as f64) / 3.0,
+            phasor_speed_rad_s: 314.0,
+            duty_a: 0.25,
+            duty_b: f64::MIN_POSITIVE / 2.0,
+            duty_c: 1.0,
         },
     }
 }
@@ -109,7 +115,7 @@ fn write(path: &Path, params: &PlantParams, entries: &[Entry]) -> RecordWriter {
     w
 }
 
-fn bytes_of(e: &Entry) -> [u8; 80] {
+fn bytes_of(e: &Entry) -> [u8; ENTRY_BYTES] {
     match e {
         Entry::Control { period, request } => encode_control(*period, request),
         Entry::Period(p) => encode(p),
@@ -318,8 +324,9 @@ fn impossible_length_fields_are_refused_before_allocating() {
     let e = read_from(&b[..], &name).unwrap_err();
     assert!(e.to_string().contains("checksum"), "{e}");
     // The first chunk's length: refused by its bound or caught as cut/corrupt.
-    let max = MAX_CHUNK_ENTRIES * 80;
-    for len in [u32::MAX, 0x8000_0000, max + 80, 0, 79, 81, max, 160] {
+    let e = ENTRY_BYTES as u32;
+    let max = MAX_CHUNK_ENTRIES * e;
+    for len in [u32::MAX, 0x8000_0000, max + e, 0, e - 1, e + 1, max, 2 * e] {
         let mut b = bytes.clone();
         set_u32(&mut b, header_len + 4, len);
         let rec = read_from(&b[..], &name).unwrap();
@@ -335,7 +342,7 @@ fn impossible_length_fields_are_refused_before_allocating() {
         assert!(ok, "length {len}: {t}");
     }
     // A later chunk: the chunks before it are kept.
-    let second = header_len + FRAME_HEADER_BYTES + 80 * 11; // 10 periods + 1 control request
+    let second = header_len + FRAME_HEADER_BYTES + ENTRY_BYTES * 11; // 10 periods + 1 control request
     let first_len = u32::from_le_bytes(bytes[header_len + 4..header_len + 8].try_into().unwrap());
     assert_eq!(header_len + FRAME_HEADER_BYTES + first_len as usize, second);
     let mut b = bytes.clone();

@@ -291,19 +291,23 @@ fn fuzz_drive(rng: &mut Rng, limit: f64, sent: &mut Sent) -> DriveCommand {
     if flags & !(drive_flags::ENABLE | drive_flags::FAULT_RESET) != 0 {
         sent.unknown_flag_bits += 1;
     }
-    let reserved = if rng.below(4) == 0 {
-        rng.next() as u32 | 1
+    // Garbage in the fields of the modes not selected (αβ hold): they must be ignored.
+    let unused = if rng.below(4) == 0 {
+        f64::from_bits(rng.next())
     } else {
-        0
+        0.0
     };
-    if reserved != 0 {
+    if unused.to_bits() != 0 {
         sent.reserved_nonzero += 1;
     }
     DriveCommand {
         u_alpha_v: ua,
         u_beta_v: ub,
         flags,
-        _reserved: reserved,
+        phasor_amplitude_v: unused,
+        phasor_speed_rad_s: unused,
+        duty_b: unused,
+        ..DriveCommand::default()
     }
 }
 
@@ -433,7 +437,7 @@ fn fuzzed_commands_are_counted_exactly_and_never_corrupt_the_plant() {
     eprintln!(
         "fuzz: {} payloads in {wall:?}: {} answers, stale {} (old {}, future {}, u64::MAX {}, \
          duplicate {}); voltage components {:?}; {} flag words ({} with unknown bits), {} \
-         non-zero _reserved; expected per drive: {} rejected, {} clamped, {} non-finite \
+         garbage in unused mode fields; expected per drive: {} rejected, {} clamped, {} non-finite \
          disables",
         sent.payloads,
         sent.answers,

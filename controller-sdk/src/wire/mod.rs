@@ -20,7 +20,7 @@ pub use plant_to_controller::{CraneState, DriveState, PlantState, TimingCounters
 
 /// Version of this contract. Any change of a payload's layout or meaning bumps it (and the
 /// `.vN` suffix of the changed type names).
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// Values of `clock_mode` in [`PlantInfo`] and [`PlantState`].
 pub mod clock_mode {
@@ -101,15 +101,15 @@ mod tests {
     fn payload_sizes_are_fixed_and_8_byte_aligned() {
         // These numbers are the byte layout of docs/protocol.md; a change here is a protocol
         // change (bump PROTOCOL_VERSION and the type names).
-        assert_eq!(size_of::<DriveState>(), 16 * 8 + 4 * 4);
+        assert_eq!(size_of::<DriveState>(), 20 * 8 + 6 * 4);
         assert_eq!(size_of::<CraneState>(), 17 * 8);
-        assert_eq!(size_of::<TimingCounters>(), 12 * 8);
-        assert_eq!(size_of::<PlantState>(), 48 + 2 * 144 + 136 + 96);
-        assert_eq!(size_of::<DriveCommand>(), 24);
-        assert_eq!(size_of::<ControllerCommand>(), 64);
-        assert_eq!(size_of::<DriveInfo>(), 8 + 14 * 8);
+        assert_eq!(size_of::<TimingCounters>(), 16 * 8);
+        assert_eq!(size_of::<PlantState>(), 48 + 2 * 184 + 136 + 128);
+        assert_eq!(size_of::<DriveCommand>(), 8 + 8 * 8);
+        assert_eq!(size_of::<ControllerCommand>(), 16 + 2 * 72);
+        assert_eq!(size_of::<DriveInfo>(), 16 + 26 * 8);
         assert_eq!(size_of::<CraneInfo>(), 15 * 8);
-        assert_eq!(size_of::<PlantInfo>(), 48 + 2 * 120 + 120 + 8);
+        assert_eq!(size_of::<PlantInfo>(), 48 + 2 * 224 + 120 + 8 + 16);
         for a in [
             align_of::<PlantState>(),
             align_of::<ControllerCommand>(),

@@ -26,6 +26,26 @@ pub mod fault {
     /// The trolley ran onto a travel limit switch (derricking drive); latched like
     /// OVERCURRENT, after the reset the drive may move away from the limit.
     pub const LIMIT_SWITCH: u32 = 3;
+    /// DC-link voltage above the over-voltage trip level (regeneration the brake chopper could
+    /// not absorb); latched like OVERCURRENT.
+    pub const OVERVOLTAGE: u32 = 4;
+    /// DC-link voltage below the under-voltage trip level while the inverter ran; latched like
+    /// OVERCURRENT.
+    pub const UNDERVOLTAGE: u32 = 5;
+}
+
+/// Values of [`DriveState::brake_state`]: the holding brake, which engages and releases after
+/// its delays ([`crate::wire::DriveInfo::brake_engage_delay_s`], `brake_release_delay_s`).
+pub mod brake_state {
+    /// Engaged: holds the motor shaft up to its capacity.
+    pub const ENGAGED: u32 = 0;
+    /// Release requested (inverter enabled), still holding until the release delay is over.
+    pub const RELEASING: u32 = 1;
+    /// Released: the shaft turns freely.
+    pub const RELEASED: u32 = 2;
+    /// Engagement requested (inverter off or tripped), still free until the engage delay is
+    /// over.
+    pub const ENGAGING: u32 = 3;
 }
 
 /// Bits of [`DriveState::command_flags`]: what the inverter did with the last command.
@@ -47,7 +67,7 @@ pub mod plant_flags {
 /// One drive: what a drive controller measures, then the simulation truth.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("crane_hil.DriveState.v1")]
+#[type_name("crane_hil.DriveState.v2")]
 pub struct DriveState {
     // --- measured, as a real drive's sensors give them ---
     /// Phase current a [A].
@@ -66,8 +86,15 @@ pub struct DriveState {
     /// Rotor speed from the encoder: difference of quantised angles over the encoder's speed
     /// window [rad/s].
     pub encoder_speed_rad_s: f64,
-    /// DC-link voltage [V].
+    /// DC-link voltage, as the inverter measures it [V].
     pub dc_link_voltage_v: f64,
+    /// Simulated time at which the phase currents above were sampled [s] (the state's
+    /// `sim_time_s` for the average-value inverter; the carrier peak or valley before it for the
+    /// switching inverter).
+    pub current_sample_time_s: f64,
+    /// Fraction of the last control period the brake chopper conducted [0..1] (the drive
+    /// commands its chopper, so it knows this).
+    pub chopper_duty: f64,
     /// Inverter status, see [`status`].
     pub status: u32,
     /// Fault code, see [`fault`].
@@ -76,6 +103,10 @@ pub struct DriveState {
     pub command_flags: u32,
     /// Faults injected through the control service, see [`crate::wire::control::injected`].
     pub injected_faults: u32,
+    /// Holding brake, see [`brake_state`].
+    pub brake_state: u32,
+    /// [`crate::wire::controller_to_plant::command_mode`] of the command the inverter applies.
+    pub command_mode: u32,
     // --- simulation truth ---
     /// Rotor flux linkage α (referred to the stator) [Wb].
     pub rotor_flux_alpha_wb: f64,
@@ -93,6 +124,10 @@ pub struct DriveState {
     pub rotor_speed_rad_s: f64,
     /// True rotor mechanical angle, unwrapped [rad].
     pub rotor_angle_rad: f64,
+    /// True DC-link voltage [V].
+    pub dc_link_true_voltage_v: f64,
+    /// Rectifier (grid side) current into the DC link, mean over the last control period [A].
+    pub rectifier_current_a: f64,
 }
 
 /// The crane: all six coordinates, their rates and the derived loads (simulation truth).
@@ -139,7 +174,7 @@ pub struct CraneState {
 /// Counters of the plant's command handling and timing, since the plant started.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("crane_hil.TimingCounters.v1")]
+#[type_name("crane_hil.TimingCounters.v2")]
 pub struct TimingCounters {
     /// Command samples received.
     pub commands_received: u64,
@@ -157,7 +192,8 @@ pub struct TimingCounters {
     pub rejected_commands: u64,
     /// Drive commands above the voltage limit: clamped.
     pub clamped_commands: u64,
-    /// Realtime: periods whose work ended after their deadline.
+    /// Realtime: periods whose work ended after their deadline; the sum of the three
+    /// `overruns_*` counters below.
     pub deadline_overruns: u64,
     /// Command timeouts (drives tripped for lack of commands).
     pub command_timeouts: u64,
@@ -167,12 +203,24 @@ pub struct TimingCounters {
     pub last_wakeup_latency_ns: u64,
     /// Largest wake-up latency so far [ns] (realtime).
     pub max_wakeup_latency_ns: u64,
+    /// Realtime overruns caused by the operating system: the loop woke up too late to finish
+    /// the period's work in time.
+    pub overruns_woken_late: u64,
+    /// Realtime overruns caused by the plant: it woke up in time, but its own work (step,
+    /// publish, housekeeping) took longer than the time left.
+    pub overruns_work_too_long: u64,
+    /// Realtime overruns caused by the controller: the plant waited for the command inside the
+    /// command window and ran past the deadline.
+    pub overruns_waited_for_command: u64,
+    /// Realtime: periods skipped (not simulated) to get back onto the wall clock after the
+    /// loop fell more than a period behind (`--missed-periods skip`).
+    pub skipped_periods: u64,
 }
 
 /// The state of control period k, published at its start (before the command for k applies).
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("crane_hil.PlantState.v1")]
+#[type_name("crane_hil.PlantState.v2")]
 pub struct PlantState {
     /// [`crate::wire::PROTOCOL_VERSION`] of the plant.
     pub protocol_version: u32,

@@ -1,13 +1,31 @@
-//! The 80-byte entry encoding (see the format in the module above).
+//! The 176-byte entry encoding (see the format in the module above).
 
 use super::{Entry, PeriodEntry, ENTRY_BYTES};
 use crane_controller_sdk::wire::{ControlRequest, ControllerCommand, DriveCommand};
 
+/// Bytes of one drive command in an entry: u32 mode, u32 flags, eight f64.
+const DRIVE_BYTES: usize = 72;
+
+/// The eight voltage fields of a drive command, in wire order.
+fn drive_values(d: &DriveCommand) -> [f64; 8] {
+    [
+        d.u_alpha_v,
+        d.u_beta_v,
+        d.phasor_amplitude_v,
+        d.phasor_angle_rad,
+        d.phasor_speed_rad_s,
+        d.duty_a,
+        d.duty_b,
+        d.duty_c,
+    ]
+}
+
 fn drive_bytes(out: &mut Vec<u8>, d: &DriveCommand) {
-    out.extend_from_slice(&d.u_alpha_v.to_le_bytes());
-    out.extend_from_slice(&d.u_beta_v.to_le_bytes());
+    out.extend_from_slice(&d.mode.to_le_bytes());
     out.extend_from_slice(&d.flags.to_le_bytes());
-    out.extend_from_slice(&d._reserved.to_le_bytes());
+    for v in drive_values(d) {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
 }
 
 /// Encode a control entry.
@@ -70,11 +88,18 @@ pub(super) fn u32_at(b: &[u8], o: usize) -> u32 {
     u32::from_le_bytes(b[o..o + 4].try_into().expect("4 bytes"))
 }
 fn drive_at(b: &[u8], o: usize) -> DriveCommand {
+    let f = |k: usize| f64::from_bits(u64_at(b, o + 8 + 8 * k));
     DriveCommand {
-        u_alpha_v: f64::from_bits(u64_at(b, o)),
-        u_beta_v: f64::from_bits(u64_at(b, o + 8)),
-        flags: u32_at(b, o + 16),
-        _reserved: u32_at(b, o + 20),
+        mode: u32_at(b, o),
+        flags: u32_at(b, o + 4),
+        u_alpha_v: f(0),
+        u_beta_v: f(1),
+        phasor_amplitude_v: f(2),
+        phasor_angle_rad: f(3),
+        phasor_speed_rad_s: f(4),
+        duty_a: f(5),
+        duty_b: f(6),
+        duty_c: f(7),
     }
 }
 
@@ -85,7 +110,7 @@ pub fn decode(b: &[u8; ENTRY_BYTES]) -> PeriodEntry {
         answers_period: u64_at(b, 16),
         send_monotonic_ns: u64_at(b, 24),
         slewing: drive_at(b, 32),
-        derricking: drive_at(b, 56),
+        derricking: drive_at(b, 32 + DRIVE_BYTES),
     });
     PeriodEntry {
         period: u64_at(b, 0),
@@ -106,10 +131,16 @@ mod tests {
                 answers_period: 42,
                 send_monotonic_ns: 7,
                 slewing: DriveCommand {
+                    mode: 9,
+                    flags: 3,
                     u_alpha_v: f64::NAN,
                     u_beta_v: -0.0,
-                    flags: 3,
-                    _reserved: 9,
+                    phasor_amplitude_v: 1.5,
+                    phasor_angle_rad: -2.5,
+                    phasor_speed_rad_s: 314.0,
+                    duty_a: 0.1,
+                    duty_b: 0.2,
+                    duty_c: f64::INFINITY,
                 },
                 derricking: DriveCommand::enabled(1e300, f64::MIN_POSITIVE / 2.0),
             }),
@@ -119,8 +150,12 @@ mod tests {
         assert_eq!(d.period, 42);
         assert_eq!(d.trips, [false, true]);
         let (a, b) = (e.command.unwrap(), d.command.unwrap());
-        assert_eq!(a.slewing.u_alpha_v.to_bits(), b.slewing.u_alpha_v.to_bits());
-        assert_eq!(a.slewing.u_beta_v.to_bits(), b.slewing.u_beta_v.to_bits());
+        assert_eq!(
+            (a.slewing.mode, a.slewing.flags),
+            (b.slewing.mode, b.slewing.flags)
+        );
+        let bits = |d: &DriveCommand| drive_values(d).map(f64::to_bits);
+        assert_eq!(bits(&a.slewing), bits(&b.slewing));
         assert_eq!(a.derricking, b.derricking);
         let none = PeriodEntry {
             period: 1,

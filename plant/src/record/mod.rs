@@ -3,26 +3,27 @@
 //! Replaying these through the same model operations reproduces the run bit for bit, without
 //! the controller.
 //!
-//! # File format, version 2 (all integers little-endian)
+//! # File format, version 3 (all integers little-endian)
 //!
-//! **Header**: `b"CRANEREC"`, u32 format version (2), u32 protocol version, u32 entry size
-//! (80), u32 length n of the parameters (at most [`MAX_PARAMS_BYTES`]), n bytes of UTF-8 TOML
+//! **Header**: `b"CRANEREC"`, u32 format version (3), u32 protocol version, u32 entry size
+//! (176), u32 length n of the parameters (at most [`MAX_PARAMS_BYTES`]), n bytes of UTF-8 TOML
 //! (the effective parameters), u32 CRC32 of all the header bytes before it. A header that is
 //! short, of another version or fails its checksum is an error: nothing can be replayed.
 //!
 //! **Frames** follow, each: u32 tag, u32 payload length L, u32 sequence number (0, 1, 2, ...),
 //! u32 CRC32 (of the 12 bytes before it and the payload), then L bytes of payload.
-//! - a *chunk* (tag `b"CHNK"`): a whole number of 80-byte entries, 1 to
+//! - a *chunk* (tag `b"CHNK"`): a whole number of 176-byte entries, 1 to
 //!   [`MAX_CHUNK_ENTRIES`] of them;
 //! - the *end* frame (tag `b"END."`), written by [`RecordWriter::finish`] and only there:
 //!   L = 16, u64 entries and u64 periods in the record.
 //!
-//! **Entries** (80 bytes): u64 period, u32 kind (0 no command, 1 command, 2 control request),
-//! u32 trips (bit 0 slewing, bit 1 derricking), then 64 bytes: for kinds 0 and 1 the
-//! `ControllerCommand` (u64 answers_period, u64 send stamp, and per drive f64 u_alpha, f64
-//! u_beta, u32 flags, u32 reserved); for kind 2 the `ControlRequest` (u32 kind, u32 drive, f64
-//! at, f64 value1..3) applied at the start of that period, before its command. A period's
-//! control entries come before its command entry.
+//! **Entries** (176 bytes): u64 period, u32 kind (0 no command, 1 command, 2 control
+//! request), u32 trips (bit 0 slewing, bit 1 derricking), then 160 bytes: for kinds 0 and 1 the
+//! `ControllerCommand` (u64 answers_period, u64 send stamp, and per drive u32 mode, u32 flags
+//! and the eight f64 voltage fields in wire order: u_alpha, u_beta, phasor amplitude, angle,
+//! speed, duty a, b, c); for kind 2 the `ControlRequest` (u32 kind, u32 drive, f64 at, f64
+//! value1..3, zeros after) applied at the start of that period, before its command. A
+//! period's control entries come before its command entry.
 //!
 //! **Flush policy**: the writer hands a chunk to the OS every [`flush_periods`] periods (at
 //! most 0.1 s of simulated time, at most [`MAX_FLUSH_PERIODS`] periods), when a chunk reaches
@@ -49,9 +50,9 @@ use std::path::PathBuf;
 /// File magic.
 pub const MAGIC: &[u8; 8] = b"CRANEREC";
 /// Format version written and read by this build.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 /// Bytes per entry.
-pub const ENTRY_BYTES: usize = 80;
+pub const ENTRY_BYTES: usize = 176;
 /// Bytes of the header before the parameters.
 pub const HEADER_FIXED_BYTES: usize = 24;
 /// Largest parameter section accepted [bytes].
@@ -250,7 +251,7 @@ pub enum HeaderProblem {
     #[error("not a crane-hil record (bad magic)")]
     Magic,
     /// Another format version.
-    #[error("format version {found}, this build reads version {FORMAT_VERSION}{}", if *found == 1 { " (version 1 records, without frames and checksums, are no longer read)" } else { "" })]
+    #[error("format version {found}, this build reads version {FORMAT_VERSION}{}", match *found { 1 => " (version 1 records, without frames and checksums, are no longer read)", 2 => " (version 2 records carry protocol version 1 commands and are no longer read)", _ => "" })]
     Version {
         /// Version found.
         found: u32,

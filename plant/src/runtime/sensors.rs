@@ -4,9 +4,11 @@
 use super::wire_map::{fault_code, status_code};
 use crate::model::params::{DriveParams, PlantParams};
 use crate::model::{phase_currents, Encoder};
-use crate::model::{DriveId, Plant};
+use crate::model::{DriveId, InverterStatus, Plant};
 use crane_controller_sdk::blocks::transforms::clarke;
 use crane_controller_sdk::wire::control::{crane_injected, injected};
+use crane_controller_sdk::wire::controller_to_plant::command_mode;
+use crane_controller_sdk::wire::plant_to_controller::brake_state;
 use crane_controller_sdk::wire::{self, CraneState, DriveState, PlantState, TimingCounters};
 
 /// Encoder health.
@@ -174,10 +176,18 @@ impl Sensors {
             encoder_angle_rad: angle,
             encoder_speed_rad_s: speed,
             dc_link_voltage_v: inv.dc_link_voltage(),
+            current_sample_time_s: plant.time(),
+            chopper_duty: 0.0,
             status: status_code(inv.status()),
             fault: fault_code(inv.fault()),
             command_flags,
             injected_faults: self.injected_bits(plant, d),
+            brake_state: if inv.status() == InverterStatus::Running {
+                brake_state::RELEASED
+            } else {
+                brake_state::ENGAGED
+            },
+            command_mode: command_mode::ALPHA_BETA_HOLD,
             rotor_flux_alpha_wb: o.rotor_flux[0],
             rotor_flux_beta_wb: o.rotor_flux[1],
             torque_nm: o.torque_nm,
@@ -186,6 +196,8 @@ impl Sensors {
             power_w: o.power_w,
             rotor_speed_rad_s: o.rotor_speed_rad_s,
             rotor_angle_rad: o.rotor_angle_rad,
+            dc_link_true_voltage_v: inv.dc_link_voltage(),
+            rectifier_current_a: 0.0,
         }
     }
 

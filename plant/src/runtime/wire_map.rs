@@ -5,7 +5,8 @@ use super::sensors::EncoderHealth;
 use crate::model::params::{DriveParams, PlantParams};
 use crate::model::{DriveId, Fault, InverterStatus, VoltageCommand};
 use crane_controller_sdk::wire::control::control_kind as kind;
-use crane_controller_sdk::wire::controller_to_plant::drive_flags;
+use crane_controller_sdk::wire::controller_to_plant::{command_mode, drive_flags};
+use crane_controller_sdk::wire::plant_info::inverter_model;
 use crane_controller_sdk::wire::plant_to_controller::{fault, status};
 use crane_controller_sdk::wire::ControlRequest;
 use crane_controller_sdk::wire::{self, CraneInfo, DriveCommand, DriveInfo, PlantInfo};
@@ -29,20 +30,34 @@ pub fn fault_code(f: Fault) -> u32 {
     }
 }
 
-/// A drive command as the model's inverter stage takes it.
+/// A drive command as the model's inverter stage takes it. Only the αβ-hold mode is modelled
+/// so far: a command in another mode carries no usable voltage and is rejected like a
+/// non-finite one (previous voltage held).
 pub fn voltage_command(c: &DriveCommand) -> VoltageCommand {
+    let voltage = if c.mode == command_mode::ALPHA_BETA_HOLD {
+        [c.u_alpha_v, c.u_beta_v]
+    } else {
+        [f64::NAN; 2]
+    };
     VoltageCommand {
-        voltage: [c.u_alpha_v, c.u_beta_v],
+        voltage,
         enable: c.flags & drive_flags::ENABLE != 0,
         fault_reset: c.flags & drive_flags::FAULT_RESET != 0,
     }
 }
 
-fn drive_info(d: &DriveParams, reduced_inertia: f64, reduced_resistance: f64) -> DriveInfo {
+fn drive_info(
+    d: &DriveParams,
+    grid_direction: f64,
+    reduced_inertia: f64,
+    reduced_resistance: f64,
+) -> DriveInfo {
     let m = &d.motor;
     DriveInfo {
         pole_pairs: m.pole_pairs,
         encoder_counts_per_rev: d.encoder_counts_per_rev,
+        inverter_model: inverter_model::AVERAGE,
+        dc_link_shared: 0,
         stator_resistance_ohm: m.stator_resistance_ohm,
         rotor_resistance_ohm: m.rotor_resistance_ohm,
         stator_leakage_inductance_h: m.stator_leakage_inductance_h,
@@ -57,6 +72,20 @@ fn drive_info(d: &DriveParams, reduced_inertia: f64, reduced_resistance: f64) ->
         voltage_limit_v: d.inverter.voltage_limit(),
         overcurrent_trip_a: d.inverter.overcurrent_trip_a,
         encoder_speed_window_s: d.encoder_speed_window_s,
+        // Elements the model does not have yet (rotor inertia is lumped into the mechanism's
+        // drive inertia, no DC-link dynamics, chopper, brake delays or switching): 0.
+        rotor_inertia_kgm2: 0.0,
+        grid_direction,
+        carrier_frequency_hz: 0.0,
+        dead_time_s: 0.0,
+        dc_link_capacitance_f: 0.0,
+        overvoltage_trip_v: 0.0,
+        undervoltage_trip_v: 0.0,
+        chopper_on_v: 0.0,
+        chopper_off_v: 0.0,
+        chopper_resistance_ohm: 0.0,
+        brake_engage_delay_s: 0.0,
+        brake_release_delay_s: 0.0,
     }
 }
 
@@ -84,11 +113,13 @@ pub fn plant_info(p: &PlantParams, clock_mode: u32, wait_mode: u32, timeout_s: f
         plant_pid: u64::from(std::process::id()),
         slewing: drive_info(
             s,
+            p.grid.slewing_direction,
             slew_inertia,
             p.resistance.slewing_torque_nm / (s.gear_ratio * s.gear_efficiency),
         ),
         derricking: drive_info(
             d,
+            p.grid.derricking_direction,
             derrick_inertia,
             p.resistance.trolley_force_n * r / (d.gear_ratio * d.gear_efficiency),
         ),
@@ -111,6 +142,8 @@ pub fn plant_info(p: &PlantParams, clock_mode: u32, wait_mode: u32, timeout_s: f
         },
         slewing_command_delay_periods: u32::from(s.inverter.one_period_delay),
         derricking_command_delay_periods: u32::from(d.inverter.one_period_delay),
+        grid_line_voltage_v: p.grid.line_voltage_v,
+        grid_frequency_hz: p.grid.frequency_hz,
     }
 }
 

@@ -80,6 +80,7 @@ pub fn run(l: &mut Link, wait: WaitKind, o: &RealtimeOptions) -> Result<Realtime
         if missed > 0 && o.missed == MissedPeriods::Skip {
             k += missed;
             stats.skipped_periods += missed;
+            l.rt.counters_mut().skipped_periods += missed;
             deadline = t0 + k * period_ns;
         }
         l.begin_period()?;
