@@ -13,19 +13,19 @@ fn settled_torque(m: &InductionMachine, slip: f64) -> f64 {
     let omega_m = (1.0 - slip) * w1 / m.p;
     let h = 20e-6;
     let mut y = SVector::<f64, 5>::zeros(); // i1α, i1β, ψ2α, ψ2β, time
-    let f = |y: &SVector<f64, 5>| {
+    let f = |_t: f64, y: &SVector<f64, 5>| {
         let u = [um * (w1 * y[4]).cos(), um * (w1 * y[4]).sin()];
         let r = m.rates([y[0], y[1]], [y[2], y[3]], u, omega_m);
         SVector::<f64, 5>::new(r.di1[0], r.di1[1], r.dpsi2[0], r.dpsi2[1], 1.0)
     };
     let settle = 1.5; // > 30 rotor time constants L2/R2 ≈ 42 ms
     for _ in 0..(settle / h) as u64 {
-        rk4_step(&mut y, h, f);
+        rk4_step(&mut y, 0.0, h, f);
     }
     let per_period = (0.02 / h) as u64;
     let mut sum = 0.0;
     for _ in 0..per_period {
-        rk4_step(&mut y, h, f);
+        rk4_step(&mut y, 0.0, h, f);
         sum += m.torque([y[0], y[1]], [y[2], y[3]]);
     }
     sum / per_period as f64

@@ -249,9 +249,10 @@ pub enum StageOutput {
 }
 
 impl StageOutput {
-    /// Terminal voltage for stator current `i1`.
+    /// Terminal voltage for stator current `i1` at simulated time `t` [s] (a held vector and the
+    /// off state do not depend on `t`).
     #[inline(always)]
-    pub fn voltage(&self, i1: Ab) -> Ab {
+    pub fn voltage(&self, i1: Ab, _t: f64) -> Ab {
         match *self {
             StageOutput::Voltage(u) => u,
             StageOutput::Off { resistance, limit } => {

@@ -77,9 +77,10 @@ impl Model {
         }
     }
 
-    /// dy/dt of the whole plant.
+    /// dy/dt of the whole plant at simulated time `t` [s] (the inverter outputs may depend on
+    /// it inside a step).
     #[inline(always)]
-    pub fn derivative(&self, y: &StateVector, inp: &StepInputs) -> StateVector {
+    pub fn derivative(&self, t: f64, y: &StateVector, inp: &StepInputs) -> StateVector {
         let (q, v) = split(y);
         let mut dy = StateVector::zeros();
         let mut load = [0.0; 2];
@@ -90,7 +91,7 @@ impl Model {
             let (drive, input) = (&self.drives[k], &inp.drives[k]);
             let (i1, psi2) = (stator_current(y, d), rotor_flux(y, d));
             let omega_m = drive.train.motor_speed(v[d.coordinate()]);
-            let mut u = input.stage.voltage(i1);
+            let mut u = input.stage.voltage(i1, t);
             let mut rates = drive.machine.rates(i1, psi2, u, omega_m);
             if input.phase_a_open {
                 // i_a = 0 ⇔ i_α = 0: the α terminal voltage is the induced one, no current.
@@ -319,7 +320,10 @@ impl Plant {
     pub fn step(&mut self) {
         let inputs = self.step_inputs();
         let model = &self.model;
-        rk4_step(&mut self.y, self.dt, |y| model.derivative(y, &inputs));
+        let t0 = self.time();
+        rk4_step(&mut self.y, t0, self.dt, |t, y| {
+            model.derivative(t, y, &inputs)
+        });
         flush_tiny(&mut self.y);
         self.step_index += 1;
         for d in DriveId::ALL {
@@ -343,10 +347,10 @@ impl Plant {
         self.diverged_at
     }
 
-    /// Terminal voltage applied to a drive's motor at the current state [V].
+    /// Terminal voltage applied to a drive's motor at the current state and time [V].
     pub fn applied_voltage(&self, d: DriveId) -> Ab {
         self.inverters[d.index()]
             .output()
-            .voltage(stator_current(&self.y, d))
+            .voltage(stator_current(&self.y, d), self.time())
     }
 }
