@@ -4,7 +4,9 @@
 //! ([`offline`]: the paper's direct-on-line start, any SDK controller in-process, replay), and
 //! the hardware-in-the-loop server over iceoryx2 ([`server`]).
 //!
-//! Dependencies point one way: `model` ← `runtime` ← {`offline`, `server`}.
+//! Dependencies point one way: `model` ← `runtime` ← {`offline`, `server`} ← `check`
+//! (scenario files with expectations, run as processes by `crane-plant check` or in-process
+//! by [`check::run_in_process`]; docs/scenarios.md).
 //!
 //! A controller unit-tested in-process, in milliseconds, exactly as the lockstep HIL server
 //! would run it:
