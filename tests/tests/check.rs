@@ -441,3 +441,48 @@ no-trips = true
     assert!(out.status.success(), "{text}\n{}", stderr(&out));
     assert!(text.contains("1 realtime,"), "{text}");
 }
+
+#[test]
+fn a_python_controller_runs_from_a_scenario() {
+    let probe = "import importlib.metadata as m, iceoryx2; print(m.version('iceoryx2'))";
+    let ok = Command::new("python3")
+        .args(["-c", probe])
+        .output()
+        .is_ok_and(|o| o.status.success() && stdout(&o).trim() == "0.10.0");
+    assert!(
+        ok,
+        "python3 with the iceoryx2 0.10.0 bindings is needed: pip install -r \
+         examples/python/requirements.txt"
+    );
+    let inst = Instance::new("check-py");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/python/vf_controller.py");
+    // A descheduled Python process must not trip the drive: lockstep results do not depend
+    // on timing, so the command timeout can be generous.
+    let text = format!(
+        r#"name = "python V/f"
+duration-s = 0.5
+command-timeout-ms = 10000.0
+
+[controller]
+python = "{}"
+args = ["--instance", "{{instance}}", "--target-speed", "90"]
+
+[[expect]]
+key = "counters.commands_on_time"
+min = 5000.0
+max = 5000.0
+
+[[expect]]
+no-trips = true
+"#,
+        script.display()
+    );
+    let f = write(&inst, "py.toml", &text);
+    let out = check(&[s(&f)]);
+    let text = stdout(&out);
+    assert!(out.status.success(), "{text}\n{}", stderr(&out));
+    assert!(
+        text.contains("PASS report counters.commands_on_time in [5000, 5000]: measured 5000"),
+        "{text}"
+    );
+}
