@@ -13,219 +13,14 @@
 //! - the type-name table is the table with the header `| struct | iceoryx2 type name |
 //!   size [bytes] | ... |`: one row per payload struct (back-quoted struct, back-quoted type
 //!   name, size).
-// The `#[type_name]` of a payload is read through an unsafe trait method.
-#![allow(unsafe_code)]
-
-use core::mem::{align_of, offset_of, size_of};
-use crane_controller_sdk::wire::control::{
-    control_kind, control_status, crane_injected, drive_id, injected,
-};
-use crane_controller_sdk::wire::controller_to_plant::drive_flags;
-use crane_controller_sdk::wire::location;
-use crane_controller_sdk::wire::plant_to_controller::{command_flags, fault, plant_flags, status};
-use crane_controller_sdk::wire::{
-    self, clock_mode, qos, service_name, wait_mode, ControlRequest, ControlResponse,
-    ControllerCommand, CraneInfo, CraneState, DriveCommand, DriveInfo, DriveState, PlantInfo,
-    PlantState, TimingCounters,
-};
-use iceoryx2::prelude::ZeroCopySend;
+use crane_controller_sdk::wire::schema::{self, ConstValue, StructLayout};
 use std::collections::BTreeMap;
 
 const DOC_PATH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/protocol.md");
 
-/// One field as the code defines it.
-#[derive(Debug)]
-struct CodeField {
-    name: &'static str,
-    ty: &'static str,
-    offset: usize,
-    size: usize,
-}
-
-/// One payload struct as the code defines it.
-#[derive(Debug)]
-struct CodeLayout {
-    name: &'static str,
-    type_name: &'static str,
-    size: usize,
-    align: usize,
-    fields: Vec<CodeField>,
-}
-
-/// The layout of `$s` from the code. The field list is written by hand, but it cannot be
-/// incomplete or name a wrong type: the exhaustive destructuring (no `..`) fails to compile
-/// when a field is missing or unknown, and each field is bound to the listed type.
-macro_rules! layout {
-    ($s:ident { $($f:ident : $t:ident),* $(,)? }) => {{
-        #[allow(dead_code)]
-        fn exhaustive(v: $s) {
-            let $s { $($f),* } = v;
-            $(let _: $t = $f;)*
-        }
-        CodeLayout {
-            name: stringify!($s),
-            // SAFETY: `type_name` only returns the `#[type_name]` string of the payload.
-            type_name: unsafe { <$s as ZeroCopySend>::type_name() },
-            size: size_of::<$s>(),
-            align: align_of::<$s>(),
-            fields: vec![$(CodeField {
-                name: stringify!($f),
-                ty: stringify!($t),
-                offset: offset_of!($s, $f),
-                size: size_of::<$t>(),
-            }),*],
-        }
-    }};
-}
-
-fn code_layouts() -> Vec<CodeLayout> {
-    vec![
-        layout!(PlantState {
-            protocol_version: u32,
-            clock_mode: u32,
-            period_index: u64,
-            step_index: u64,
-            sim_time_s: f64,
-            publish_monotonic_ns: u64,
-            plant_flags: u32,
-            crane_faults: u32,
-            slewing: DriveState,
-            derricking: DriveState,
-            crane: CraneState,
-            timing: TimingCounters,
-        }),
-        layout!(DriveState {
-            i_a_a: f64,
-            i_b_a: f64,
-            i_c_a: f64,
-            i_alpha_a: f64,
-            i_beta_a: f64,
-            encoder_angle_rad: f64,
-            encoder_speed_rad_s: f64,
-            dc_link_voltage_v: f64,
-            status: u32,
-            fault: u32,
-            command_flags: u32,
-            injected_faults: u32,
-            rotor_flux_alpha_wb: f64,
-            rotor_flux_beta_wb: f64,
-            torque_nm: f64,
-            u_alpha_v: f64,
-            u_beta_v: f64,
-            power_w: f64,
-            rotor_speed_rad_s: f64,
-            rotor_angle_rad: f64,
-        }),
-        layout!(CraneState {
-            alpha_rad: f64,
-            phi_rad: f64,
-            psi_rad: f64,
-            x_m: f64,
-            z_m: f64,
-            beta_rad: f64,
-            alpha_rate_rad_s: f64,
-            phi_rate_rad_s: f64,
-            psi_rate_rad_s: f64,
-            x_rate_m_s: f64,
-            z_rate_m_s: f64,
-            beta_rate_rad_s: f64,
-            sway_along_rad: f64,
-            sway_perpendicular_rad: f64,
-            sway_total_rad: f64,
-            rope_force_n: f64,
-            tower_torque_nm: f64,
-        }),
-        layout!(TimingCounters {
-            commands_received: u64,
-            commands_on_time: u64,
-            late_commands: u64,
-            stale_commands: u64,
-            missing_commands: u64,
-            rejected_commands: u64,
-            clamped_commands: u64,
-            deadline_overruns: u64,
-            command_timeouts: u64,
-            trace_rows_dropped: u64,
-            last_wakeup_latency_ns: u64,
-            max_wakeup_latency_ns: u64,
-        }),
-        layout!(ControllerCommand {
-            answers_period: u64,
-            send_monotonic_ns: u64,
-            slewing: DriveCommand,
-            derricking: DriveCommand,
-        }),
-        layout!(DriveCommand {
-            u_alpha_v: f64,
-            u_beta_v: f64,
-            flags: u32,
-            _reserved: u32,
-        }),
-        layout!(PlantInfo {
-            protocol_version: u32,
-            clock_mode: u32,
-            steps_per_period: u32,
-            wait_mode: u32,
-            dt_s: f64,
-            control_period_s: f64,
-            command_timeout_s: f64,
-            plant_pid: u64,
-            slewing: DriveInfo,
-            derricking: DriveInfo,
-            crane: CraneInfo,
-            slewing_command_delay_periods: u32,
-            derricking_command_delay_periods: u32,
-        }),
-        layout!(DriveInfo {
-            pole_pairs: u32,
-            encoder_counts_per_rev: u32,
-            stator_resistance_ohm: f64,
-            rotor_resistance_ohm: f64,
-            stator_leakage_inductance_h: f64,
-            rotor_leakage_inductance_h: f64,
-            mutual_inductance_h: f64,
-            gear_ratio: f64,
-            gear_efficiency: f64,
-            reduced_inertia_kgm2: f64,
-            reduced_resistance_nm: f64,
-            brake_torque_nm: f64,
-            dc_link_voltage_v: f64,
-            voltage_limit_v: f64,
-            overcurrent_trip_a: f64,
-            encoder_speed_window_s: f64,
-        }),
-        layout!(CraneInfo {
-            load_mass_kg: f64,
-            trolley_mass_kg: f64,
-            slewing_drive_inertia_kgm2: f64,
-            slewing_part_inertia_kgm2: f64,
-            derricking_drive_inertia_kgm2: f64,
-            slewing_stiffness_nm_per_rad: f64,
-            slewing_damping_nms_per_rad: f64,
-            rope_stiffness_n_per_m: f64,
-            rope_damping_ns_per_m: f64,
-            drum_radius_m: f64,
-            suspension_length_m: f64,
-            gravity_m_per_s2: f64,
-            slewing_resistance_nm: f64,
-            trolley_resistance_n: f64,
-            initial_outreach_m: f64,
-        }),
-        layout!(ControlRequest {
-            kind: u32,
-            drive: u32,
-            at_sim_time_s: f64,
-            value1: f64,
-            value2: f64,
-            value3: f64,
-        }),
-        layout!(ControlResponse {
-            status: u32,
-            request_id: u32,
-            sim_time_s: f64,
-            period_index: u64,
-        }),
-    ]
+/// The payload layouts as the code defines them (`wire::schema`, from `offset_of!`/`size_of`).
+fn code_layouts() -> Vec<StructLayout> {
+    schema::layouts()
 }
 
 /// A constant's value.
@@ -235,113 +30,19 @@ enum Value {
     Str(String),
 }
 
-fn int(v: impl Into<u64>) -> Value {
-    Value::Int(v.into())
-}
-
-fn text(v: &str) -> Value {
-    Value::Str(v.to_string())
-}
-
-fn code_constants() -> Vec<(&'static str, Value)> {
-    let n = |v: usize| Value::Int(v as u64);
-    vec![
-        ("wire::PROTOCOL_VERSION", int(wire::PROTOCOL_VERSION)),
-        ("wire::DEFAULT_INSTANCE", text(wire::DEFAULT_INSTANCE)),
-        ("wire::ROOT_ENV", text(wire::ROOT_ENV)),
-        ("location::RUNTIME_DIR_ENV", text(location::RUNTIME_DIR_ENV)),
-        ("location::RUNTIME_SUBDIR", text(location::RUNTIME_SUBDIR)),
-        ("location::TMP_ROOT_PREFIX", text(location::TMP_ROOT_PREFIX)),
-        ("service_name::STATE", text(service_name::STATE)),
-        ("service_name::COMMAND", text(service_name::COMMAND)),
-        ("service_name::INFO", text(service_name::INFO)),
-        ("service_name::CONTROL", text(service_name::CONTROL)),
-        ("qos::STATE_MAX_PUBLISHERS", n(qos::STATE_MAX_PUBLISHERS)),
-        ("qos::STATE_MAX_SUBSCRIBERS", n(qos::STATE_MAX_SUBSCRIBERS)),
-        ("qos::STATE_HISTORY", n(qos::STATE_HISTORY)),
-        ("qos::STATE_BUFFER", n(qos::STATE_BUFFER)),
-        (
-            "qos::COMMAND_MAX_PUBLISHERS",
-            n(qos::COMMAND_MAX_PUBLISHERS),
-        ),
-        (
-            "qos::COMMAND_MAX_SUBSCRIBERS",
-            n(qos::COMMAND_MAX_SUBSCRIBERS),
-        ),
-        ("qos::COMMAND_BUFFER", n(qos::COMMAND_BUFFER)),
-        ("qos::COMMAND_HISTORY", n(qos::COMMAND_HISTORY)),
-        ("qos::INFO_MAX_PUBLISHERS", n(qos::INFO_MAX_PUBLISHERS)),
-        ("qos::INFO_MAX_SUBSCRIBERS", n(qos::INFO_MAX_SUBSCRIBERS)),
-        ("qos::INFO_HISTORY", n(qos::INFO_HISTORY)),
-        ("qos::INFO_BUFFER", n(qos::INFO_BUFFER)),
-        ("qos::CONTROL_MAX_SERVERS", n(qos::CONTROL_MAX_SERVERS)),
-        ("qos::CONTROL_MAX_CLIENTS", n(qos::CONTROL_MAX_CLIENTS)),
-        ("qos::EVENT_MAX_NOTIFIERS", n(qos::EVENT_MAX_NOTIFIERS)),
-        ("qos::EVENT_MAX_LISTENERS", n(qos::EVENT_MAX_LISTENERS)),
-        ("clock_mode::LOCKSTEP", int(clock_mode::LOCKSTEP)),
-        ("clock_mode::REALTIME", int(clock_mode::REALTIME)),
-        ("wait_mode::SPIN", int(wait_mode::SPIN)),
-        ("wait_mode::EVENT", int(wait_mode::EVENT)),
-        ("status::OFF", int(status::OFF)),
-        ("status::RUNNING", int(status::RUNNING)),
-        ("status::TRIPPED", int(status::TRIPPED)),
-        ("fault::NONE", int(fault::NONE)),
-        ("fault::OVERCURRENT", int(fault::OVERCURRENT)),
-        ("fault::COMMAND_TIMEOUT", int(fault::COMMAND_TIMEOUT)),
-        ("fault::LIMIT_SWITCH", int(fault::LIMIT_SWITCH)),
-        ("command_flags::CLAMPED", int(command_flags::CLAMPED)),
-        ("command_flags::REJECTED", int(command_flags::REJECTED)),
-        ("plant_flags::FINAL", int(plant_flags::FINAL)),
-        ("plant_flags::PAUSED", int(plant_flags::PAUSED)),
-        ("drive_flags::ENABLE", int(drive_flags::ENABLE)),
-        ("drive_flags::FAULT_RESET", int(drive_flags::FAULT_RESET)),
-        ("control_kind::PAUSE", int(control_kind::PAUSE)),
-        ("control_kind::RESUME", int(control_kind::RESUME)),
-        ("control_kind::RESET", int(control_kind::RESET)),
-        ("control_kind::LOAD_MASS", int(control_kind::LOAD_MASS)),
-        ("control_kind::WIND", int(control_kind::WIND)),
-        ("control_kind::PHASE_LOSS", int(control_kind::PHASE_LOSS)),
-        ("control_kind::DC_LINK", int(control_kind::DC_LINK)),
-        ("control_kind::ENCODER", int(control_kind::ENCODER)),
-        (
-            "control_kind::CURRENT_OFFSET",
-            int(control_kind::CURRENT_OFFSET),
-        ),
-        (
-            "control_kind::CLEAR_FAULTS",
-            int(control_kind::CLEAR_FAULTS),
-        ),
-        ("control_kind::CANCEL", int(control_kind::CANCEL)),
-        ("drive_id::SLEWING", int(drive_id::SLEWING)),
-        ("drive_id::DERRICKING", int(drive_id::DERRICKING)),
-        ("control_status::ACCEPTED", int(control_status::ACCEPTED)),
-        (
-            "control_status::UNKNOWN_KIND",
-            int(control_status::UNKNOWN_KIND),
-        ),
-        ("control_status::BAD_DRIVE", int(control_status::BAD_DRIVE)),
-        ("control_status::BAD_VALUE", int(control_status::BAD_VALUE)),
-        (
-            "control_status::SCHEDULE_FULL",
-            int(control_status::SCHEDULE_FULL),
-        ),
-        (
-            "control_status::BEYOND_RUN",
-            int(control_status::BEYOND_RUN),
-        ),
-        ("control_status::BUSY", int(control_status::BUSY)),
-        (
-            "control_status::UNKNOWN_ID",
-            int(control_status::UNKNOWN_ID),
-        ),
-        ("injected::PHASE_LOSS", int(injected::PHASE_LOSS)),
-        ("injected::DC_LINK_SAG", int(injected::DC_LINK_SAG)),
-        ("injected::ENCODER_FROZEN", int(injected::ENCODER_FROZEN)),
-        ("injected::ENCODER_NOISY", int(injected::ENCODER_NOISY)),
-        ("injected::CURRENT_OFFSET", int(injected::CURRENT_OFFSET)),
-        ("crane_injected::LOAD_MASS", int(crane_injected::LOAD_MASS)),
-        ("crane_injected::WIND", int(crane_injected::WIND)),
-    ]
+/// Every constant of the code (`wire::schema`) by its path (`status::OFF`).
+fn code_constants() -> Vec<(String, Value)> {
+    schema::constant_groups()
+        .iter()
+        .flat_map(|g| g.paths().collect::<Vec<_>>())
+        .map(|(path, v)| {
+            let v = match v {
+                ConstValue::Int(i) => Value::Int(i),
+                ConstValue::Str(s) => Value::Str(s.to_string()),
+            };
+            (path, v)
+        })
+        .collect()
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -551,7 +252,7 @@ fn read_doc() -> String {
     std::fs::read_to_string(DOC_PATH).unwrap_or_else(|e| panic!("cannot read {DOC_PATH}: {e}"))
 }
 
-fn check_layout(code: &CodeLayout, doc: &DocLayout, errors: &mut Vec<String>) {
+fn check_layout(code: &StructLayout, doc: &DocLayout, errors: &mut Vec<String>) {
     let name = code.name;
     let mut err = |line: usize, msg: String| errors.push(format!("line {line}: {name}: {msg}"));
     if doc.type_name != code.type_name {
@@ -765,7 +466,7 @@ fn the_type_name_table_lists_every_payload_struct() {
         match hits.as_slice() {
             [] => errors.push(format!("{} is missing from the type-name table", c.name)),
             [(line, _, type_name, size)] => {
-                if type_name != c.type_name || *size != c.size {
+                if *type_name != c.type_name || *size != c.size {
                     errors.push(format!(
                         "line {line}: {}: {type_name:?}, {size} bytes in the type-name table; \
                          {:?}, {} bytes in the code",

@@ -7,6 +7,7 @@ pub mod controller_to_plant;
 pub mod location;
 pub mod plant_info;
 pub mod plant_to_controller;
+pub mod schema;
 
 pub use control::{ControlRequest, ControlResponse};
 pub use controller_to_plant::{ControllerCommand, DriveCommand};

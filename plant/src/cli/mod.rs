@@ -13,6 +13,7 @@ mod report;
 mod root;
 mod serve;
 mod simulate;
+mod wire_schema;
 
 use clap::{Parser, Subcommand};
 
@@ -48,6 +49,9 @@ enum Command {
     Bench(bench::Args),
     /// Identify T-circuit parameters of an induction motor from catalog data.
     MotorFit(motor_fit::Args),
+    /// The wire contract as data: payload layouts (offsets, sizes, types, iceoryx2 type
+    /// names) and constants, for generating other languages' structures (`--json`).
+    WireSchema(wire_schema::Args),
 }
 
 /// Exit status of a failed run: [`replay::EXIT_PARTIAL`] (3) for the replay of a truncated
@@ -74,5 +78,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Replay(a) => replay::run(a),
         Command::Monitor(a) => monitor::run(a),
         Command::Fault(a) => fault::run(a),
+        Command::WireSchema(a) => wire_schema::run(a),
     }
 }
