@@ -12,6 +12,7 @@ The drive that is not controlled gets a disabled command (inverter off, brake en
 publishes its FINAL state (not answered) or at `--until` simulated seconds (the last state is
 answered with both drives disabled).
 
+    pip install ./python          # the crane_hil package (once)
     cargo run --release -p crane-plant -- serve --instance py --duration 10
     python3 examples/python/vf_controller.py --instance py
 """
@@ -22,18 +23,20 @@ import argparse
 import collections
 import json
 import math
-import os
 import signal
 import sys
 import time
 
 sys.dont_write_bytecode = True  # keep the source tree free of __pycache__
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 try:
     import crane_hil as ch  # noqa: E402
 except ImportError as e:
-    print(f"error: {e}", file=sys.stderr)
+    print(
+        f"error: {e}: install the crane_hil package (pip install ./python from the "
+        "repository root)",
+        file=sys.stderr,
+    )
     sys.exit(2)
 
 U_RATED_V = math.sqrt(2.0) * 380.0 / math.sqrt(3.0)  # phase peak of the 380 V grid
@@ -86,7 +89,7 @@ class DriveStats:
         self.last: ch.DriveState | None = None
 
     def add(self, d: ch.DriveState) -> None:
-        i = math.hypot(d.i_alpha_a, d.i_beta_a)
+        i = d.current_magnitude_a
         if i > self.max_current_a:
             self.max_current_a = i
         ip = max(abs(d.i_a_a), abs(d.i_b_a), abs(d.i_c_a))
@@ -96,7 +99,7 @@ class DriveStats:
         if tq > self.max_torque_nm:
             self.max_torque_nm = tq
         self.recent_speed.append(d.encoder_speed_rad_s)
-        if d.status == ch.STATUS_TRIPPED:
+        if d.is_tripped:
             self.tripped_states += 1
         self.last = d
 
@@ -115,9 +118,9 @@ class DriveStats:
             "max_torque_nm": self.max_torque_nm,
             "tripped_states": self.tripped_states,
             "status": d.status,
-            "status_name": ch.STATUS_NAMES.get(d.status, str(d.status)),
+            "status_name": d.status_code.name,
             "fault": d.fault,
-            "fault_name": ch.FAULT_NAMES.get(d.fault, str(d.fault)),
+            "fault_name": d.fault_code.name,
         }
 
 
@@ -196,8 +199,8 @@ def control_loop(conn: ch.PlantConnection, a: argparse.Namespace, stop: dict) ->
     if not a.json:
         print(
             f"connected to {a.instance!r} (plant pid {info.plant_pid}, "
-            f"{'lockstep' if info.clock_mode == ch.CLOCK_LOCKSTEP else 'realtime'}, "
-            f"wait {'event' if info.wait_mode == ch.WAIT_EVENT else 'spin'}, "
+            f"{ch.ClockMode(info.clock_mode).name.lower()}, "
+            f"wait {ch.WaitMode(info.wait_mode).name.lower()}, "
             f"period {period * 1e6:.0f} us); V/f to {a.target_speed} rad/s = "
             f"{derrick.f_target:.2f} Hz in {a.ramp_time} s, boost {a.boost_voltage} V",
             file=sys.stderr,
@@ -213,7 +216,7 @@ def control_loop(conn: ch.PlantConnection, a: argparse.Namespace, stop: dict) ->
     disabled = ch.DriveCommand.disabled
     while True:
         st = conn.receive(a.state_timeout)
-        if st.plant_flags & ch.PLANT_PAUSED and not st.plant_flags & ch.PLANT_FINAL:
+        if st.is_paused and not st.is_final:
             if not stop["flag"]:
                 continue  # paused: nothing to answer (docs/protocol.md 8.9)
             if last is not None:
@@ -222,13 +225,13 @@ def control_loop(conn: ch.PlantConnection, a: argparse.Namespace, stop: dict) ->
             t0 = st.sim_time_s
         stats["slewing"].add(st.slewing)
         stats["derricking"].add(st.derricking)
-        if st.plant_flags & ch.PLANT_FINAL:
+        if st.is_final:
             last = st
             reason = "plant-stopped"  # the plant's last state: not answered
             break
         if last is not None:
             missed += max(st.period_index - last.period_index - 1, 0)
-        if st.derricking.command_flags & ch.COMMAND_CLAMPED:
+        if st.derricking.command_flags & ch.CommandFlags.CLAMPED:
             clamped += 1
         limit = a.until is not None and st.sim_time_s >= a.until
         stopping = limit or stop["flag"]
@@ -248,8 +251,8 @@ def control_loop(conn: ch.PlantConnection, a: argparse.Namespace, stop: dict) ->
             print(
                 f"t={st.sim_time_s:6.2f} s  f={derrick.f_prev:5.2f} Hz  "
                 f"speed={d.encoder_speed_rad_s:7.2f} rad/s  "
-                f"|i|={math.hypot(d.i_alpha_a, d.i_beta_a):6.2f} A  "
-                f"torque={d.torque_nm:7.2f} N*m  {ch.STATUS_NAMES.get(d.status, d.status)}",
+                f"|i|={d.current_magnitude_a:6.2f} A  "
+                f"torque={d.torque_nm:7.2f} N*m  {d.status_code.name}",
                 file=sys.stderr,
             )
             next_print = st.sim_time_s + 0.5

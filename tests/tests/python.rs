@@ -1,9 +1,17 @@
-//! The Python example controller (`examples/python/vf_controller.py`, iceoryx2 Python
-//! bindings) against the real plant: the wire contract seen from another language.
+//! The Python package (`python/crane_hil`, iceoryx2 Python bindings) against the real plant:
+//! the wire contract seen from another language.
 //!
-//! Needs python3 with `iceoryx2==0.10.0`: `pip install -r examples/python/requirements.txt`
-//! (CI installs it). Without it the test fails and says so; it never passes silently.
-//! `CRANE_HIL_PYTHON` selects another interpreter.
+//! - `python/crane_hil/_wire.py` is generated from `crane-plant wire-schema --json`; a test
+//!   fails when it is stale (any field's offset, size or type, any constant).
+//! - The package's pytest suite (`python/tests`, with the `crane_plant` fixture) runs here.
+//! - The V/f example (`examples/python/vf_controller.py`, on the package) starts the
+//!   derricking drive softly to its slip speed.
+//!
+//! Needs python3 with `iceoryx2==0.10.0` and pytest 9: `pip install ./python 'pytest>=9,<10'`
+//! (CI installs them). The package is imported from the source tree (`PYTHONPATH=python`),
+//! so the tests always see the checked-in code. Without python3, iceoryx2 or pytest a test
+//! prints why and skips; under CI (`CI=true`) it fails instead, so CI never passes without
+//! running them. `CRANE_HIL_PYTHON` selects another interpreter.
 
 use crane_controller_sdk::wire::plant_to_controller::{fault, status};
 use crane_controller_sdk::wire::DriveInfo;
@@ -16,35 +24,58 @@ const WORKSPACE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
 /// Lockstep runs are not paced, but this machine is shared with builds: be generous.
 const LONG: Duration = Duration::from_secs(300);
 
-const INSTALL: &str = "pip install -r examples/python/requirements.txt";
+const INSTALL: &str = "pip install ./python 'pytest>=9,<10'";
 
 fn script() -> PathBuf {
     Path::new(WORKSPACE).join("examples/python/vf_controller.py")
 }
 
-/// The Python interpreter, checked to have the iceoryx2 bindings of the version the Rust side
-/// uses (a different version fails at connect with VersionMismatch).
-fn python() -> String {
+fn python_dir() -> PathBuf {
+    Path::new(WORKSPACE).join("python")
+}
+
+/// A Python command with the source tree's package first on the path and the plant binary.
+fn python_command(py: &str) -> Command {
+    let mut cmd = Command::new(py);
+    cmd.env("PYTHONPATH", python_dir())
+        .env("PYTHONDONTWRITEBYTECODE", "1")
+        .env("CRANE_PLANT", bin("crane-plant"));
+    cmd
+}
+
+/// Skip (print why, return None) on a developer machine; fail under CI.
+fn missing(what: String) -> Option<String> {
+    if std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false") {
+        panic!("{what}");
+    }
+    eprintln!("SKIPPED: {what}");
+    None
+}
+
+/// The Python interpreter, if it runs `probe` successfully (`None`: skipped, said why).
+fn python_with(probe: &str, need: &str) -> Option<String> {
     let py = std::env::var("CRANE_HIL_PYTHON").unwrap_or_else(|_| "python3".to_string());
-    let probe = "import importlib.metadata as m, iceoryx2; print(m.version('iceoryx2'))";
-    let out = match Command::new(&py).args(["-c", probe]).output() {
+    let out = match python_command(&py).args(["-c", probe]).output() {
         Ok(o) => o,
-        Err(e) => panic!(
-            "cannot run the Python interpreter {py:?} ({e}): the Python example test needs \
-             python3 with the iceoryx2 bindings: {INSTALL}"
-        ),
+        Err(e) => {
+            return missing(format!(
+                "cannot run the Python interpreter {py:?} ({e}): this test needs {need}: \
+                 {INSTALL}"
+            ))
+        }
     };
-    assert!(
-        out.status.success(),
-        "the Python module iceoryx2 is not importable with {py:?}: {INSTALL}\n{}",
-        stderr(&out)
-    );
-    let version = stdout(&out).trim().to_string();
-    assert_eq!(
-        version, "0.10.0",
-        "{py:?} has iceoryx2 {version}, the workspace uses 0.10.0: {INSTALL}"
-    );
-    py
+    if !out.status.success() {
+        return missing(format!("{py:?} lacks {need}: {INSTALL}\n{}", stderr(&out)));
+    }
+    Some(py)
+}
+
+/// The interpreter with the iceoryx2 bindings of the version the Rust side uses (a different
+/// version fails at connect with VersionMismatch).
+fn python() -> Option<String> {
+    let probe = "import importlib.metadata as m, iceoryx2; \
+                 v = m.version('iceoryx2'); assert v == '0.10.0', f'iceoryx2 {v}, not 0.10.0'";
+    python_with(probe, "the iceoryx2 0.10.0 bindings")
 }
 
 fn json_file(path: &Path) -> serde_json::Value {
@@ -154,7 +185,7 @@ fn steady_speed(d: &DriveInfo, u_v: f64, f_hz: f64, load_nm: f64) -> f64 {
 
 #[test]
 fn python_vf_controller_starts_the_derricking_drive_softly_to_its_slip_speed() {
-    let py = python();
+    let Some(py) = python() else { return };
     let mut inst = Instance::new("python-vf");
     let dol_peak = dol_peak_current(&inst);
 
@@ -184,14 +215,13 @@ fn python_vf_controller_starts_the_derricking_drive_softly_to_its_slip_speed() {
     let sway_period_s =
         2.0 * std::f64::consts::PI * (crane.suspension_length_m / crane.gravity_m_per_s2).sqrt();
 
-    let mut cmd = Command::new(&py);
+    let mut cmd = python_command(&py);
     cmd.arg(script())
         .args(["--instance", &inst.name, "--json"])
         .args(["--target-speed", &TARGET.to_string()])
         .args(["--ramp-time", &RAMP_S.to_string()])
         .args(["--boost-voltage", &BOOST_V.to_string()])
-        .args(["--mean-window", &format!("{sway_period_s:.6}")])
-        .env("PYTHONDONTWRITEBYTECODE", "1");
+        .args(["--mean-window", &format!("{sway_period_s:.6}")]);
     let ctrl = inst.spawn("vf_controller.py", cmd);
     let c = inst.wait(ctrl, LONG);
     assert!(c.status.success(), "Python controller: {}", stderr(&c));
@@ -295,5 +325,59 @@ fn python_vf_controller_starts_the_derricking_drive_softly_to_its_slip_speed() {
     assert!(
         tq_plant >= tq_max * (1.0 - 1e-12) && tq_plant <= tq_max * 1.02,
         "plant max torque {tq_plant}, controller saw {tq_max}"
+    );
+}
+
+#[test]
+fn generated_python_wire_module_matches_the_rust_structs() {
+    let Some(py) = python_with("import sys", "python3") else {
+        return;
+    };
+    let inst = Instance::new("python-gen");
+    let schema = inst.path("schema.json");
+    let out = Command::new(bin("crane-plant"))
+        .args(["wire-schema", "--json"])
+        .output()
+        .expect("crane-plant runs");
+    assert!(out.status.success(), "wire-schema: {}", stderr(&out));
+    std::fs::write(&schema, &out.stdout).expect("schema written");
+    let check = python_command(&py)
+        .arg(python_dir().join("tools/gen_wire.py"))
+        .arg("--schema")
+        .arg(&schema)
+        .arg("--check")
+        .output()
+        .expect("gen_wire.py runs");
+    assert!(
+        check.status.success(),
+        "python/crane_hil/_wire.py is not what the Rust wire structs generate:\n{}",
+        stderr(&check)
+    );
+}
+
+#[test]
+fn python_package_pytest_suite_passes_against_the_plant() {
+    let probe = "import iceoryx2, pytest; \
+                 assert pytest.version_tuple[0] == 9, f'pytest {pytest.__version__}, not 9'";
+    let Some(py) = python_with(probe, "iceoryx2 0.10.0 and pytest 9") else {
+        return;
+    };
+    let out = python_command(&py)
+        .args(["-m", "pytest", "-q", "-rs", "-p", "no:cacheprovider"])
+        .arg(python_dir().join("tests"))
+        .current_dir(python_dir())
+        .output()
+        .expect("pytest runs");
+    let text = stdout(&out);
+    eprintln!("{text}");
+    assert!(
+        out.status.success(),
+        "pytest failed:\n{text}\n{}",
+        stderr(&out)
+    );
+    let summary = text.lines().last().unwrap_or_default();
+    assert!(
+        summary.contains("passed") && !summary.contains("skipped"),
+        "pytest ran no test or skipped some: {summary}"
     );
 }
