@@ -3,6 +3,7 @@
 mod bench;
 mod demo;
 mod fault;
+mod iox2_config;
 mod monitor;
 mod motor_fit;
 mod output;
@@ -49,6 +50,10 @@ enum Command {
     Bench(bench::Args),
     /// Identify T-circuit parameters of an induction motor from catalog data.
     MotorFit(motor_fit::Args),
+    /// Write an iceoryx2 config file (config/iceoryx2.toml) for an instance, for the `iox2`
+    /// tools (`iox2 service list`, `node list`, ...).
+    #[command(name = "iox2-config")]
+    Iox2Config(iox2_config::Args),
     /// The wire contract as data: payload layouts (offsets, sizes, types, iceoryx2 type
     /// names) and constants, for generating other languages' structures (`--json`).
     WireSchema(wire_schema::Args),
@@ -79,5 +84,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Monitor(a) => monitor::run(a),
         Command::Fault(a) => fault::run(a),
         Command::WireSchema(a) => wire_schema::run(a),
+        Command::Iox2Config(a) => iox2_config::run(a),
     }
 }
