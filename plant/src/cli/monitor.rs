@@ -4,6 +4,7 @@
 use crane_controller_sdk::prelude::*;
 use crane_controller_sdk::wire::plant_to_controller::{fault, plant_flags, status};
 use crane_controller_sdk::wire::DriveState;
+use crane_plant::report::fmt_fixed;
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
 
@@ -39,11 +40,11 @@ fn status_name(d: &DriveState) -> &'static str {
 
 fn drive_line(name: &str, d: &DriveState) -> String {
     format!(
-        "{name:<11} {:>8.2} rad/s {:>7.2} A {:>8.2} N·m {:>9.0} W  {}",
-        d.rotor_speed_rad_s,
-        d.i_alpha_a.hypot(d.i_beta_a),
-        d.torque_nm,
-        d.power_w,
+        "{name:<11} {:>8} rad/s {:>7} A {:>8} N·m {:>9} W  {}",
+        fmt_fixed(d.rotor_speed_rad_s, 2),
+        fmt_fixed(d.i_alpha_a.hypot(d.i_beta_a), 2),
+        fmt_fixed(d.torque_nm, 2),
+        fmt_fixed(d.power_w, 0),
         status_name(d)
     )
 }

@@ -24,7 +24,10 @@ pub struct Args {
     /// Stop after this simulated time [s] (default: run until Ctrl-C / SIGTERM).
     #[arg(long)]
     duration: Option<f64>,
-    /// TOML parameter file laid over the defaults.
+    /// TOML parameter file laid over the defaults (see `crane-plant params`). A slower
+    /// controller gets a longer control period: `[simulation] control-period-s = 0.005`, with
+    /// `encoder-speed-window-s` of `[slewing-drive]` and `[derricking-drive]` 1 to 63 whole
+    /// control periods (e.g. 0.005 too).
     #[arg(long)]
     config: Option<PathBuf>,
     /// A drive trips when it had no valid command for this long [ms of simulated time; in

@@ -105,8 +105,33 @@ pub fn format_table(c: &Characteristics) -> String {
 
 fn fmt_num(v: f64) -> String {
     match v.abs() {
-        a if a >= 100.0 => format!("{v:.0}"),
-        a if a >= 1.0 => format!("{v:.2}"),
-        _ => format!("{v:.4}"),
+        a if a >= 100.0 => fmt_fixed(v, 0),
+        a if a >= 1.0 => fmt_fixed(v, 2),
+        _ => fmt_fixed(v, 4),
+    }
+}
+
+/// `v` with `decimals` decimals, without the sign of a value that prints as zero (a disabled
+/// drive's power of −1e-9 W is "0.0000", not "-0.0000").
+pub fn fmt_fixed(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
+        _ => s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_that_print_as_zero_have_no_sign() {
+        assert_eq!(fmt_num(-1e-9), "0.0000");
+        assert_eq!(fmt_num(-0.0), "0.0000");
+        assert_eq!(fmt_fixed(-0.4, 0), "0");
+        assert_eq!(fmt_num(-0.00005), "-0.0001");
+        assert_eq!(fmt_num(-123.4), "-123");
+        assert_eq!(fmt_fixed(-0.004, 2), "0.00");
     }
 }
