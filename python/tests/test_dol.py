@@ -10,17 +10,13 @@ import crane_hil as ch
 from crane_hil.testing import plant_binary
 
 DURATION_S = "0.2"
-# The default [grid] parameters of the plant.
-LINE_VOLTAGE_V = 380.0
-FREQUENCY_HZ = 50.0
-DIRECTIONS = {"slewing": 1.0, "derricking": 1.0}
 
 
-def grid_voltage(t_s: float, direction: float) -> ch.DriveCommand:
-    # Exactly the f64 expressions of docs/protocol.md ("Direct-on-line"): any other order of
-    # operations (e.g. sqrt(2)/sqrt(3), or the period's midpoint) changes the last bits.
-    u_m = LINE_VOLTAGE_V * math.sqrt(2.0 / 3.0)
-    omega = 2.0 * math.pi * FREQUENCY_HZ
+def grid_voltage(info: ch.PlantInfo, t_s: float, direction: float) -> ch.DriveCommand:
+    # Exactly the f64 expressions of docs/protocol.md 8.12: any other order of operations
+    # (e.g. sqrt(2)/sqrt(3)), or the period's midpoint, changes the last bits.
+    u_m = info.grid_line_voltage_v * math.sqrt(2.0 / 3.0)
+    omega = 2.0 * math.pi * info.grid_frequency_hz
     th = omega * t_s
     return ch.DriveCommand.enabled(u_m * math.cos(th), direction * u_m * math.sin(th))
 
@@ -32,6 +28,8 @@ def test_dol_lockstep_reproduces_simulate_bit_for_bit(crane_plant, tmp_path):
                    capture_output=True)
     plant = crane_plant(*trace, str(hil))
     with plant.connect() as conn:
+        info = conn.info
+        assert (info.grid_line_voltage_v, info.grid_frequency_hz) == (380.0, 50.0)
         while True:
             st = conn.receive(timeout=300.0)
             if st.is_final:
@@ -39,8 +37,8 @@ def test_dol_lockstep_reproduces_simulate_bit_for_bit(crane_plant, tmp_path):
             if st.is_paused:
                 continue
             cmd = ch.ControllerCommand(answers_period=st.period_index)
-            cmd.slewing = grid_voltage(st.sim_time_s, DIRECTIONS["slewing"])
-            cmd.derricking = grid_voltage(st.sim_time_s, DIRECTIONS["derricking"])
+            cmd.slewing = grid_voltage(info, st.sim_time_s, info.slewing.grid_direction)
+            cmd.derricking = grid_voltage(info, st.sim_time_s, info.derricking.grid_direction)
             conn.send(cmd)
     assert plant.wait() == 0, plant.stderr
     a, b = sim.read_text().splitlines(), hil.read_text().splitlines()

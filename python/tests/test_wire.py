@@ -108,5 +108,6 @@ def test_payloads_compare_bit_for_bit():
     assert a.is_enabled and not ch.DriveCommand.disabled().is_enabled
     assert ch.DriveCommand.fault_reset().flags == ch.DriveFlags.FAULT_RESET
     assert ch.DriveState(i_alpha_a=3.0, i_beta_a=4.0).current_magnitude_a == 5.0
-    with pytest.raises(ValueError, match="takes 24 bytes"):
-        ch.DriveCommand.from_bytes(b"\0" * 23)
+    n = ctypes.sizeof(ch.DriveCommand)
+    with pytest.raises(ValueError, match=f"takes {n} bytes"):
+        ch.DriveCommand.from_bytes(b"\0" * (n - 1))

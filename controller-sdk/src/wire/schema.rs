@@ -5,9 +5,10 @@
 //! the Python package's structures (`python/crane_hil/_wire.py`) are generated from that dump.
 
 use super::control::{control_kind, control_status, crane_injected, drive_id, injected};
-use super::controller_to_plant::drive_flags;
+use super::controller_to_plant::{command_mode, drive_flags};
 use super::location;
-use super::plant_to_controller::{command_flags, fault, plant_flags, status};
+use super::plant_info::inverter_model;
+use super::plant_to_controller::{brake_state, command_flags, fault, plant_flags, status};
 use super::{
     clock_mode, qos, service_name, wait_mode, ControlRequest, ControlResponse, ControllerCommand,
     CraneInfo, CraneState, DriveCommand, DriveInfo, DriveState, PlantInfo, PlantState,
@@ -105,10 +106,14 @@ pub fn layouts() -> Vec<StructLayout> {
             encoder_angle_rad: f64,
             encoder_speed_rad_s: f64,
             dc_link_voltage_v: f64,
+            current_sample_time_s: f64,
+            chopper_duty: f64,
             status: u32,
             fault: u32,
             command_flags: u32,
             injected_faults: u32,
+            brake_state: u32,
+            command_mode: u32,
             rotor_flux_alpha_wb: f64,
             rotor_flux_beta_wb: f64,
             torque_nm: f64,
@@ -117,6 +122,8 @@ pub fn layouts() -> Vec<StructLayout> {
             power_w: f64,
             rotor_speed_rad_s: f64,
             rotor_angle_rad: f64,
+            dc_link_true_voltage_v: f64,
+            rectifier_current_a: f64,
         }),
         layout!(CraneState {
             alpha_rad: f64,
@@ -150,6 +157,10 @@ pub fn layouts() -> Vec<StructLayout> {
             trace_rows_dropped: u64,
             last_wakeup_latency_ns: u64,
             max_wakeup_latency_ns: u64,
+            overruns_woken_late: u64,
+            overruns_work_too_long: u64,
+            overruns_waited_for_command: u64,
+            skipped_periods: u64,
         }),
         layout!(ControllerCommand {
             answers_period: u64,
@@ -158,10 +169,16 @@ pub fn layouts() -> Vec<StructLayout> {
             derricking: DriveCommand,
         }),
         layout!(DriveCommand {
+            mode: u32,
+            flags: u32,
             u_alpha_v: f64,
             u_beta_v: f64,
-            flags: u32,
-            _reserved: u32,
+            phasor_amplitude_v: f64,
+            phasor_angle_rad: f64,
+            phasor_speed_rad_s: f64,
+            duty_a: f64,
+            duty_b: f64,
+            duty_c: f64,
         }),
         layout!(PlantInfo {
             protocol_version: u32,
@@ -177,10 +194,14 @@ pub fn layouts() -> Vec<StructLayout> {
             crane: CraneInfo,
             slewing_command_delay_periods: u32,
             derricking_command_delay_periods: u32,
+            grid_line_voltage_v: f64,
+            grid_frequency_hz: f64,
         }),
         layout!(DriveInfo {
             pole_pairs: u32,
             encoder_counts_per_rev: u32,
+            inverter_model: u32,
+            dc_link_shared: u32,
             stator_resistance_ohm: f64,
             rotor_resistance_ohm: f64,
             stator_leakage_inductance_h: f64,
@@ -195,6 +216,18 @@ pub fn layouts() -> Vec<StructLayout> {
             voltage_limit_v: f64,
             overcurrent_trip_a: f64,
             encoder_speed_window_s: f64,
+            rotor_inertia_kgm2: f64,
+            grid_direction: f64,
+            carrier_frequency_hz: f64,
+            dead_time_s: f64,
+            dc_link_capacitance_f: f64,
+            overvoltage_trip_v: f64,
+            undervoltage_trip_v: f64,
+            chopper_on_v: f64,
+            chopper_off_v: f64,
+            chopper_resistance_ohm: f64,
+            brake_engage_delay_s: f64,
+            brake_release_delay_s: f64,
         }),
         layout!(CraneInfo {
             load_mass_kg: f64,
@@ -343,7 +376,14 @@ pub fn constant_groups() -> Vec<ConstGroup> {
         group!(wait_mode as "wait_mode", Enum, ["PlantInfo.wait_mode"], [SPIN, EVENT]),
         group!(status as "status", Enum, ["DriveState.status"], [OFF, RUNNING, TRIPPED]),
         group!(fault as "fault", Enum, ["DriveState.fault"],
-            [NONE, OVERCURRENT, COMMAND_TIMEOUT, LIMIT_SWITCH]),
+            [NONE, OVERCURRENT, COMMAND_TIMEOUT, LIMIT_SWITCH, OVERVOLTAGE, UNDERVOLTAGE]),
+        group!(brake_state as "brake_state", Enum, ["DriveState.brake_state"],
+            [ENGAGED, RELEASING, RELEASED, ENGAGING]),
+        group!(command_mode as "command_mode", Enum,
+            ["DriveCommand.mode", "DriveState.command_mode"],
+            [ALPHA_BETA_HOLD, ROTATING_PHASOR, DUTY_CYCLES]),
+        group!(inverter_model as "inverter_model", Enum, ["DriveInfo.inverter_model"],
+            [AVERAGE, SWITCHING]),
         group!(command_flags as "command_flags", Flags, ["DriveState.command_flags"],
             [CLAMPED, REJECTED]),
         group!(plant_flags as "plant_flags", Flags, ["PlantState.plant_flags"], [FINAL, PAUSED]),
