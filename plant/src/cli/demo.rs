@@ -2,8 +2,12 @@
 //! paper's manoeuvre (slewing and trolley travel together) under V/f soft starts, with live
 //! progress, then the plant's report.
 
+use anyhow::Context;
 use crane_controller_sdk::prelude::*;
 use crane_controller_sdk::wire;
+use crane_plant::offline::{simulate, OfflineOptions};
+use crane_plant::report::paper::format_comparison;
+use crane_plant::report::Characteristics;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -154,12 +158,52 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     let cstatus = wait_for(&mut ctrl, Duration::from_secs(10))?;
     let _ = wire::remove_instance_files_in(a.root.get(), &instance);
+    let vf = read_characteristics(&report);
     let _ = std::fs::remove_file(&report);
-    print!("{out}");
+    // The plant's summary; its Table 1 follows below, beside the direct-on-line start.
+    for line in out
+        .lines()
+        .take_while(|l| !l.starts_with("Table 1 characteristic"))
+    {
+        println!("{line}");
+    }
     anyhow::ensure!(status.success(), "the plant failed: {status}");
     anyhow::ensure!(cstatus.success(), "vf-controller failed: {cstatus}");
+    let vf = vf?;
+    let dol = dol_characteristics(a.duration)?;
+    println!(
+        "direct-on-line start (crane-plant simulate, {} s) beside this V/f run: the soft start \
+         limits torques, currents and the elastic loads",
+        a.duration
+    );
+    print!(
+        "{}",
+        format_comparison(&[("DOL (simulate)", &dol), ("V/f (this demo)", &vf)], true)
+    );
     println!("demo: done in {:.1} s wall", start.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// Table 1 of the plant's JSON report.
+fn read_characteristics(path: &std::path::Path) -> anyhow::Result<Characteristics> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the plant's report {}", path.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("the plant's report {} is no JSON", path.display()))?;
+    serde_json::from_value(v["characteristics"].clone())
+        .with_context(|| format!("no Table 1 in the plant's report {}", path.display()))
+}
+
+/// Table 1 of the paper's direct-on-line start over `duration_s`, offline (as `simulate`).
+fn dol_characteristics(duration_s: f64) -> anyhow::Result<Characteristics> {
+    let params = crane_plant::config::load(None)?;
+    let opts = OfflineOptions {
+        duration_s,
+        trace: None,
+        trace_every: 1,
+    };
+    let r = simulate(&params, &opts, |_| {}).context("the direct-on-line reference run")?;
+    Ok(r.report.characteristics)
 }
 
 fn wait_for(c: &mut Reaped, timeout: Duration) -> anyhow::Result<std::process::ExitStatus> {

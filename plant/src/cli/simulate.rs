@@ -1,7 +1,7 @@
 //! `crane-plant simulate`: the paper's scenario offline.
 
 use crane_plant::offline::{simulate, ClosedLoopError, OfflineOptions, OfflineResult};
-use crane_plant::report::format_table;
+use crane_plant::report::paper::format_comparison;
 use std::path::PathBuf;
 
 /// Arguments of `simulate`.
@@ -84,7 +84,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         r.duration_s / r.wall_s,
         r.wall_s * 1e9 / r.steps as f64
     );
-    print!("{}", format_table(&r.characteristics));
+    // The paper's scenario: its values beside this run's where they are comparable.
+    print!(
+        "{}",
+        format_comparison(&[("this model", &r.characteristics)], true)
+    );
     let e = &r.energy;
     println!(
         "energy: input {:.1} J, stored change {:.1} J, dissipated {:.1} J, residual {:.2e} (relative)",

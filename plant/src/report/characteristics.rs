@@ -144,12 +144,6 @@ impl CharacteristicsAccumulator {
     }
 }
 
-/// The paper's Table 1 values, in the same order as the rows of [`table_rows`].
-pub const PAPER_TABLE_1: [f64; 14] = [
-    0.42, 0.0294, 0.168, 0.1176, 150_483.0, 1136.0, 85_861.0, 85_859.0, 7575.0, 5615.0, 150_483.0,
-    85_859.0, 23_889.0, 24_808.0,
-];
-
 /// (label, unit, value) rows of Table 1 for printing beside the paper's values.
 pub fn table_rows(c: &Characteristics) -> [(&'static str, &'static str, f64); 14] {
     [

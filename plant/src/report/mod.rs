@@ -2,6 +2,7 @@
 
 pub mod characteristics;
 pub mod from_trace;
+pub mod paper;
 
 pub use characteristics::{Characteristics, CharacteristicsAccumulator, Sample};
 
@@ -85,22 +86,10 @@ pub fn sample(plant: &Plant) -> Sample {
     }
 }
 
-/// Table 1 beside the paper's values, as aligned text.
+/// Table 1 of one run, as aligned text, without the paper's values (a run whose scenario
+/// is not known to be the paper's; see [`paper::format_comparison`]).
 pub fn format_table(c: &Characteristics) -> String {
-    let mut out = format!(
-        "{:<44} {:>5} {:>14} {:>12}\n",
-        "Table 1 characteristic", "unit", "this model", "paper"
-    );
-    for ((label, unit, v), paper) in characteristics::table_rows(c)
-        .iter()
-        .zip(characteristics::PAPER_TABLE_1)
-    {
-        out.push_str(&format!(
-            "{label:<44} {unit:>5} {:>14} {paper:>12}\n",
-            fmt_num(*v)
-        ));
-    }
-    out
+    paper::format_comparison(&[("this run", c)], false)
 }
 
 fn fmt_num(v: f64) -> String {
