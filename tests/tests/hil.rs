@@ -300,6 +300,34 @@ fn demo_runs_plant_and_vf_controller_and_ends_cleanly() {
         text.contains("Table 1") && text.contains("demo: done"),
         "{text}"
     );
+    // Table 1 of the direct-on-line start beside the V/f run: the soft start's peak motor
+    // torque and power are well below the direct-on-line inrush; the paper's copy error is
+    // marked, not compared.
+    assert!(
+        text.contains("DOL (simulate)") && text.contains("V/f (this demo)"),
+        "{text}"
+    );
+    let row = |label: &str| -> (f64, f64, String) {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(label))
+            .unwrap_or_else(|| panic!("no row {label:?} in {text}"));
+        let cells: Vec<&str> = line[label.len()..].split_whitespace().collect();
+        let num = |s: &str| {
+            s.parse::<f64>()
+                .unwrap_or_else(|_| panic!("{s:?} in {line}"))
+        };
+        (num(cells[1]), num(cells[2]), cells[3..].join(" "))
+    };
+    let (dol, vf, paper) = row("max torque, derricking motor");
+    assert!(vf < 0.7 * dol, "V/f {vf} N·m vs DOL {dol} N·m");
+    assert!(
+        paper.starts_with('—') && paper.contains("copy error"),
+        "{paper}"
+    );
+    let (dol, vf, paper) = row("max power, derricking motor");
+    assert!(vf < 0.7 * dol, "V/f {vf} W vs DOL {dol} W");
+    assert_eq!(paper, "23889");
     // The demo removed its instance's shared memory.
     let prefix = crane_controller_sdk::wire::instance_prefix(&inst.name);
     let left: Vec<_> = std::fs::read_dir("/dev/shm")
