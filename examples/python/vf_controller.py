@@ -84,7 +84,7 @@ class DriveStats:
         self.max_current_a = 0.0
         self.max_phase_current_a = 0.0
         self.max_torque_nm = 0.0
-        self.recent_speed = collections.deque(maxlen=max(window, 1))
+        self.recent_speed: collections.deque[float] = collections.deque(maxlen=max(window, 1))
         self.tripped_states = 0
         self.last: ch.DriveState | None = None
 

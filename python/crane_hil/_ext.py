@@ -1,17 +1,18 @@
-"""Hand-written conveniences of the generated payload structures (`_wire.py` bases each
-structure on `mixin(name)`): derived quantities with units in their names, named codes, the
-command constructors. No layout here: fields come from the generated `_fields_` only."""
+"""Hand-written conveniences of the generated payload structures: `_wire.py` bases structure
+`S` on the class `SExt` defined here (on `NoExt` when there is none): derived quantities with
+units in their names, named codes, the command constructors. No layout here: the fields come
+from the generated `_fields_` only."""
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # the generated module imports this one
     from ._wire import ControlStatus, DriveCommand, Fault, Status
 
 
-class _NoExt:
+class NoExt:
     """Base of the structures without conveniences."""
 
 
@@ -117,16 +118,3 @@ class ControlResponseExt:
         from ._wire import ControlStatus
 
         return ControlStatus(self.status)
-
-
-_MIXINS: dict[str, type[Any]] = {
-    "DriveState": DriveStateExt,
-    "PlantState": PlantStateExt,
-    "DriveCommand": DriveCommandExt,
-    "ControlResponse": ControlResponseExt,
-}
-
-
-def mixin(struct: str) -> type[Any]:
-    """The conveniences of the structure named `struct` (an empty base for the others)."""
-    return _MIXINS.get(struct, _NoExt)

@@ -16,9 +16,9 @@ class Payload(ctypes.Structure):
     def to_dict(self) -> dict[str, Any]:
         """Every field by name, nested structs as dicts (e.g. for JSON)."""
         out: dict[str, Any] = {}
-        for name, _ in self._fields_:
-            v = getattr(self, name)
-            out[name] = v.to_dict() if isinstance(v, Payload) else v
+        for f in self._fields_:
+            v = getattr(self, f[0])
+            out[f[0]] = v.to_dict() if isinstance(v, Payload) else v
         return out
 
     def copy(self: T) -> T:
@@ -43,5 +43,5 @@ class Payload(ctypes.Structure):
     __hash__ = None  # type: ignore[assignment]  # mutable
 
     def __repr__(self) -> str:
-        inner = ", ".join(f"{n}={getattr(self, n)!r}" for n, _ in self._fields_)
+        inner = ", ".join(f"{f[0]}={getattr(self, f[0])!r}" for f in self._fields_)
         return f"{type(self).__name__}({inner})"

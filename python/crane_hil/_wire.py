@@ -199,7 +199,7 @@ class CraneInjected(enum.IntFlag):
     WIND = 2
 
 
-class DriveState(_ext.mixin('DriveState'), Payload):
+class DriveState(_ext.DriveStateExt, Payload):
     """`crane_hil.DriveState.v2`: 184 bytes, align 8 (Rust `DriveState`)."""
 
     i_a_a: float  # offset 0, 8 bytes, f64
@@ -267,7 +267,7 @@ class DriveState(_ext.mixin('DriveState'), Payload):
         return 'crane_hil.DriveState.v2'
 
 
-class CraneState(_ext.mixin('CraneState'), Payload):
+class CraneState(_ext.NoExt, Payload):
     """`crane_hil.CraneState.v1`: 136 bytes, align 8 (Rust `CraneState`)."""
 
     alpha_rad: float  # offset 0, 8 bytes, f64
@@ -317,7 +317,7 @@ class CraneState(_ext.mixin('CraneState'), Payload):
         return 'crane_hil.CraneState.v1'
 
 
-class TimingCounters(_ext.mixin('TimingCounters'), Payload):
+class TimingCounters(_ext.NoExt, Payload):
     """`crane_hil.TimingCounters.v2`: 128 bytes, align 8 (Rust `TimingCounters`)."""
 
     commands_received: int  # offset 0, 8 bytes, u64
@@ -365,7 +365,7 @@ class TimingCounters(_ext.mixin('TimingCounters'), Payload):
         return 'crane_hil.TimingCounters.v2'
 
 
-class PlantState(_ext.mixin('PlantState'), Payload):
+class PlantState(_ext.PlantStateExt, Payload):
     """`crane_hil.PlantState.v2`: 680 bytes, align 8 (Rust `PlantState`)."""
 
     protocol_version: int  # offset 0, 4 bytes, u32
@@ -405,7 +405,7 @@ class PlantState(_ext.mixin('PlantState'), Payload):
         return 'crane_hil.PlantState.v2'
 
 
-class DriveCommand(_ext.mixin('DriveCommand'), Payload):
+class DriveCommand(_ext.DriveCommandExt, Payload):
     """`crane_hil.DriveCommand.v2`: 72 bytes, align 8 (Rust `DriveCommand`)."""
 
     mode: int  # offset 0, 4 bytes, u32
@@ -441,7 +441,7 @@ class DriveCommand(_ext.mixin('DriveCommand'), Payload):
         return 'crane_hil.DriveCommand.v2'
 
 
-class ControllerCommand(_ext.mixin('ControllerCommand'), Payload):
+class ControllerCommand(_ext.NoExt, Payload):
     """`crane_hil.ControllerCommand.v2`: 160 bytes, align 8 (Rust `ControllerCommand`)."""
 
     answers_period: int  # offset 0, 8 bytes, u64
@@ -465,7 +465,7 @@ class ControllerCommand(_ext.mixin('ControllerCommand'), Payload):
         return 'crane_hil.ControllerCommand.v2'
 
 
-class DriveInfo(_ext.mixin('DriveInfo'), Payload):
+class DriveInfo(_ext.NoExt, Payload):
     """`crane_hil.DriveInfo.v2`: 224 bytes, align 8 (Rust `DriveInfo`)."""
 
     pole_pairs: int  # offset 0, 4 bytes, u32
@@ -541,7 +541,7 @@ class DriveInfo(_ext.mixin('DriveInfo'), Payload):
         return 'crane_hil.DriveInfo.v2'
 
 
-class CraneInfo(_ext.mixin('CraneInfo'), Payload):
+class CraneInfo(_ext.NoExt, Payload):
     """`crane_hil.CraneInfo.v1`: 120 bytes, align 8 (Rust `CraneInfo`)."""
 
     load_mass_kg: float  # offset 0, 8 bytes, f64
@@ -587,7 +587,7 @@ class CraneInfo(_ext.mixin('CraneInfo'), Payload):
         return 'crane_hil.CraneInfo.v1'
 
 
-class PlantInfo(_ext.mixin('PlantInfo'), Payload):
+class PlantInfo(_ext.NoExt, Payload):
     """`crane_hil.PlantInfo.v2`: 640 bytes, align 8 (Rust `PlantInfo`)."""
 
     protocol_version: int  # offset 0, 4 bytes, u32
@@ -633,7 +633,7 @@ class PlantInfo(_ext.mixin('PlantInfo'), Payload):
         return 'crane_hil.PlantInfo.v2'
 
 
-class ControlRequest(_ext.mixin('ControlRequest'), Payload):
+class ControlRequest(_ext.NoExt, Payload):
     """`crane_hil.ControlRequest.v1`: 40 bytes, align 8 (Rust `ControlRequest`)."""
 
     kind: int  # offset 0, 4 bytes, u32
@@ -661,7 +661,7 @@ class ControlRequest(_ext.mixin('ControlRequest'), Payload):
         return 'crane_hil.ControlRequest.v1'
 
 
-class ControlResponse(_ext.mixin('ControlResponse'), Payload):
+class ControlResponse(_ext.ControlResponseExt, Payload):
     """`crane_hil.ControlResponse.v1`: 24 bytes, align 8 (Rust `ControlResponse`)."""
 
     status: int  # offset 0, 4 bytes, u32

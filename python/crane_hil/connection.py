@@ -96,7 +96,7 @@ class PlantConnection(Closing):
             if kind in _MISMATCH:
                 raise ProtocolMismatch(
                     f"instance {self.instance!r}, service {name}: {kind}: the plant speaks "
-                    f"another protocol version (this module: {t.type_name()}, "  # type: ignore[attr-defined]
+                    f"another protocol version (this module: {getattr(t, 'TYPE_NAME', t)}, "
                     f"{ctypes.sizeof(t)} bytes)"
                 ) from None
             raise ConnectError(f"instance {self.instance!r}: opening {name}: {kind}") from None

@@ -17,6 +17,7 @@ Without `--schema` it runs `cargo run --release -q -p crane-plant -- wire-schema
 from __future__ import annotations
 
 import argparse
+import ast
 import difflib
 import json
 import os
@@ -101,7 +102,17 @@ def literal(v) -> str:
     return json.dumps(v) if isinstance(v, str) else str(v)
 
 
-def generate(schema: dict) -> str:
+def ext_classes(path: Path = PACKAGE / "_ext.py") -> set[str]:
+    """Names of the hand-written convenience classes (`<Struct>Ext`) of `_ext.py`."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    return {n.name for n in tree.body if isinstance(n, ast.ClassDef) and n.name.endswith("Ext")}
+
+
+def generate(schema: dict, ext: set[str] | None = None) -> str:
+    """The text of `_wire.py` for `schema`; each struct `S` is based on `_ext.SExt` when
+    `_ext.py` defines it (`ext`: those names, default read from `_ext.py`)."""
+    if ext is None:
+        ext = ext_classes()
     fmt = schema.get("schema_format")
     if fmt != SUPPORTED_SCHEMA_FORMAT:
         raise SchemaError(
@@ -163,7 +174,8 @@ def generate(schema: dict) -> str:
     # --- structures -------------------------------------------------------------------
     for s in structs:
         w("")
-        w(f"class {s['name']}(_ext.mixin({s['name']!r}), Payload):")
+        base = f"{s['name']}Ext" if f"{s['name']}Ext" in ext else "NoExt"
+        w(f"class {s['name']}(_ext.{base}, Payload):")
         w(f'    """`{s["type_name"]}`: {s["size"]} bytes, align {s["align"]} (Rust `{s["name"]}`)."""')
         w("")
         for f in s["fields"]:
