@@ -221,7 +221,9 @@ fn python_vf_controller_starts_the_derricking_drive_softly_to_its_slip_speed() {
         .args(["--target-speed", &TARGET.to_string()])
         .args(["--ramp-time", &RAMP_S.to_string()])
         .args(["--boost-voltage", &BOOST_V.to_string()])
-        .args(["--mean-window", &format!("{sway_period_s:.6}")]);
+        .args(["--mean-window", &format!("{sway_period_s:.6}")])
+        // Lockstep does not depend on timing: wait as long as a loaded machine needs.
+        .args(["--connect-timeout", "300", "--state-timeout", "300"]);
     let ctrl = inst.spawn("vf_controller.py", cmd);
     let c = inst.wait(ctrl, LONG);
     assert!(c.status.success(), "Python controller: {}", stderr(&c));
