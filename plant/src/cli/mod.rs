@@ -4,6 +4,7 @@ mod bench;
 mod check;
 mod demo;
 mod fault;
+mod iox2_config;
 mod monitor;
 mod motor_fit;
 mod output;
@@ -14,6 +15,7 @@ mod report;
 mod root;
 mod serve;
 mod simulate;
+mod wire_schema;
 
 use clap::{Parser, Subcommand};
 
@@ -51,6 +53,13 @@ enum Command {
     MotorFit(motor_fit::Args),
     /// Run scenario files (TOML: controller, faults, expectations) for CI, with JUnit XML.
     Check(check::Args),
+    /// Write an iceoryx2 config file (config/iceoryx2.toml) for an instance, for the `iox2`
+    /// tools (`iox2 service list`, `node list`, ...).
+    #[command(name = "iox2-config")]
+    Iox2Config(iox2_config::Args),
+    /// The wire contract as data: payload layouts (offsets, sizes, types, iceoryx2 type
+    /// names) and constants, for generating other languages' structures (`--json`).
+    WireSchema(wire_schema::Args),
 }
 
 /// Exit status of a failed run: [`replay::EXIT_PARTIAL`] (3) for the replay of a truncated
@@ -78,5 +87,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Monitor(a) => monitor::run(a),
         Command::Fault(a) => fault::run(a),
         Command::Check(a) => check::run(a),
+        Command::WireSchema(a) => wire_schema::run(a),
+        Command::Iox2Config(a) => iox2_config::run(a),
     }
 }

@@ -2,6 +2,7 @@
 
 pub mod characteristics;
 pub mod from_trace;
+pub mod paper;
 
 pub use characteristics::{Characteristics, CharacteristicsAccumulator, Sample};
 
@@ -85,28 +86,41 @@ pub fn sample(plant: &Plant) -> Sample {
     }
 }
 
-/// Table 1 beside the paper's values, as aligned text.
+/// Table 1 of one run, as aligned text, without the paper's values (a run whose scenario
+/// is not known to be the paper's; see [`paper::format_comparison`]).
 pub fn format_table(c: &Characteristics) -> String {
-    let mut out = format!(
-        "{:<44} {:>5} {:>14} {:>12}\n",
-        "Table 1 characteristic", "unit", "this model", "paper"
-    );
-    for ((label, unit, v), paper) in characteristics::table_rows(c)
-        .iter()
-        .zip(characteristics::PAPER_TABLE_1)
-    {
-        out.push_str(&format!(
-            "{label:<44} {unit:>5} {:>14} {paper:>12}\n",
-            fmt_num(*v)
-        ));
-    }
-    out
+    paper::format_comparison(&[("this run", c)], false)
 }
 
 fn fmt_num(v: f64) -> String {
     match v.abs() {
-        a if a >= 100.0 => format!("{v:.0}"),
-        a if a >= 1.0 => format!("{v:.2}"),
-        _ => format!("{v:.4}"),
+        a if a >= 100.0 => fmt_fixed(v, 0),
+        a if a >= 1.0 => fmt_fixed(v, 2),
+        _ => fmt_fixed(v, 4),
+    }
+}
+
+/// `v` with `decimals` decimals, without the sign of a value that prints as zero (a disabled
+/// drive's power of −1e-9 W is "0.0000", not "-0.0000").
+pub fn fmt_fixed(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
+        _ => s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_that_print_as_zero_have_no_sign() {
+        assert_eq!(fmt_num(-1e-9), "0.0000");
+        assert_eq!(fmt_num(-0.0), "0.0000");
+        assert_eq!(fmt_fixed(-0.4, 0), "0");
+        assert_eq!(fmt_num(-0.00005), "-0.0001");
+        assert_eq!(fmt_num(-123.4), "-123");
+        assert_eq!(fmt_fixed(-0.004, 2), "0.00");
     }
 }
