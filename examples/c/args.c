@@ -7,7 +7,7 @@
 #define USAGE \
     "usage: %s [--instance NAME] [--root-path DIR] [--mode vf|dol] [--until S] [--periods N]\n" \
     "          [--slewing-speed RAD_S] [--derricking-speed RAD_S] [--slewing-ramp S]\n" \
-    "          [--derricking-ramp S] [--boost V] [--line-voltage V] [--frequency HZ]\n" \
+    "          [--derricking-ramp S] [--boost V]\n" \
     "          [--connect-timeout-ms MS] [--state-timeout-ms MS] [--json]\n"
 
 static int number(const char *opt, const char *text, double *out) {
@@ -80,10 +80,6 @@ int parse_args(int argc, char **argv, run_args *a, controller *c) {
             } else if (strcmp(opt, "--boost") == 0) {
                 c->vf[0].boost_v = v;
                 c->vf[1].boost_v = v;
-            } else if (strcmp(opt, "--line-voltage") == 0) {
-                c->dol_line_voltage_v = v;
-            } else if (strcmp(opt, "--frequency") == 0) {
-                c->dol_frequency_hz = v;
             } else {
                 fprintf(stderr, "error: unknown option %s\n" USAGE, opt, argv[0]);
                 return 1;

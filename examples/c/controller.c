@@ -49,6 +49,7 @@ static crane_drive_command enabled(double u_alpha_v, double u_beta_v) {
     memset(&c, 0, sizeof c);
     c.u_alpha_v = u_alpha_v;
     c.u_beta_v = u_beta_v;
+    c.mode = CRANE_COMMAND_MODE_ALPHA_BETA_HOLD; /* the inverter holds (u_alpha, u_beta) */
     c.flags = CRANE_DRIVE_FLAGS_ENABLE;
     return c;
 }
@@ -73,7 +74,8 @@ static crane_drive_command vf_drive_step(vf_drive *d, const crane_drive_state *m
     return cmd;
 }
 
-/* The grid as a voltage source: phase peak sqrt(2/3)·U_line, alpha = cos, beta = ±sin. */
+/* The plant's grid as a voltage source: phase peak sqrt(2/3)·U_line, alpha = cos, beta = ±sin
+ * with the drive's phase sequence, phase 0 at t = 0 (the expression docs/protocol.md gives). */
 static crane_drive_command dol(const controller *c, double t_s, double direction) {
     double amplitude = c->dol_line_voltage_v * sqrt(2.0 / 3.0);
     double omega = 2.0 * PI_ * c->dol_frequency_hz;
@@ -101,15 +103,16 @@ void controller_defaults(controller *c) {
         c->vf[k].rated_voltage_v = 380.0 * sqrt(2.0 / 3.0);
         c->vf[k].rated_frequency_hz = 50.0;
         c->vf[k].max_slip_hz = 5.0;
-        c->dol_direction[k] = 1.0;
     }
     c->vf[0].ramp_time_s = 8.0;
     c->vf[1].ramp_time_s = 3.0;
-    c->dol_line_voltage_v = 380.0;
-    c->dol_frequency_hz = 50.0;
 }
 
 void controller_init(controller *c, const crane_plant_info *info) {
+    c->dol_line_voltage_v = info->grid_line_voltage_v;
+    c->dol_frequency_hz = info->grid_frequency_hz;
+    c->dol_direction[0] = info->slewing.grid_direction;
+    c->dol_direction[1] = info->derricking.grid_direction;
     vf_drive_init(&c->drives[0], &c->vf[0], &info->slewing, info->control_period_s);
     vf_drive_init(&c->drives[1], &c->vf[1], &info->derricking, info->control_period_s);
 }

@@ -59,16 +59,16 @@ typedef struct {
     controller_mode mode;
     vf_settings vf[2];        /* slewing, derricking */
     vf_drive drives[2];
-    double dol_line_voltage_v; /* grid line voltage, rms */
-    double dol_frequency_hz;
-    double dol_direction[2];  /* phase sequence +1 / -1 per drive */
+    double dol_line_voltage_v; /* the plant's grid: line voltage, rms */
+    double dol_frequency_hz;   /* grid frequency */
+    double dol_direction[2];   /* phase sequence +1 / -1 of each drive's supply */
     drive_stats stats[2];
     crane_plant_state last;
     uint64_t periods;
 } controller;
 
-/* Defaults: V/f, both drives to 95 rad/s, slewing ramp 8 s, derricking ramp 3 s, boost 25 V;
- * DOL at 380 V / 50 Hz, positive sequence. */
+/* Defaults: V/f, both drives to 95 rad/s, slewing ramp 8 s, derricking ramp 3 s, boost 25 V.
+ * DOL takes the grid (voltage, frequency, phase sequences) from the plant information. */
 void controller_defaults(controller *c);
 
 /* (Re)start with the plant's parameters: called at connect and after a plant reset. */

@@ -7,7 +7,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 /* Constants of the wire contract; values generated from controller-sdk/src/wire/. */
-#define CRANE_PROTOCOL_VERSION 1u /* wire::PROTOCOL_VERSION */
+#define CRANE_PROTOCOL_VERSION 2u /* wire::PROTOCOL_VERSION */
 #define CRANE_CLOCK_MODE_LOCKSTEP 0u /* wire::clock_mode::LOCKSTEP */
 #define CRANE_CLOCK_MODE_REALTIME 1u /* wire::clock_mode::REALTIME */
 #define CRANE_WAIT_MODE_SPIN 0u /* wire::wait_mode::SPIN */
@@ -19,12 +19,23 @@
 #define CRANE_FAULT_OVERCURRENT 1u /* plant_to_controller::fault::OVERCURRENT */
 #define CRANE_FAULT_COMMAND_TIMEOUT 2u /* plant_to_controller::fault::COMMAND_TIMEOUT */
 #define CRANE_FAULT_LIMIT_SWITCH 3u /* plant_to_controller::fault::LIMIT_SWITCH */
+#define CRANE_FAULT_OVERVOLTAGE 4u /* plant_to_controller::fault::OVERVOLTAGE */
+#define CRANE_FAULT_UNDERVOLTAGE 5u /* plant_to_controller::fault::UNDERVOLTAGE */
+#define CRANE_BRAKE_STATE_ENGAGED 0u /* plant_to_controller::brake_state::ENGAGED */
+#define CRANE_BRAKE_STATE_RELEASING 1u /* plant_to_controller::brake_state::RELEASING */
+#define CRANE_BRAKE_STATE_RELEASED 2u /* plant_to_controller::brake_state::RELEASED */
+#define CRANE_BRAKE_STATE_ENGAGING 3u /* plant_to_controller::brake_state::ENGAGING */
 #define CRANE_COMMAND_FLAGS_CLAMPED 1u /* plant_to_controller::command_flags::CLAMPED */
 #define CRANE_COMMAND_FLAGS_REJECTED 2u /* plant_to_controller::command_flags::REJECTED */
 #define CRANE_PLANT_FLAGS_FINAL 1u /* plant_to_controller::plant_flags::FINAL */
 #define CRANE_PLANT_FLAGS_PAUSED 2u /* plant_to_controller::plant_flags::PAUSED */
 #define CRANE_DRIVE_FLAGS_ENABLE 1u /* controller_to_plant::drive_flags::ENABLE */
 #define CRANE_DRIVE_FLAGS_FAULT_RESET 2u /* controller_to_plant::drive_flags::FAULT_RESET */
+#define CRANE_COMMAND_MODE_ALPHA_BETA_HOLD 0u /* controller_to_plant::command_mode::ALPHA_BETA_HOLD */
+#define CRANE_COMMAND_MODE_ROTATING_PHASOR 1u /* controller_to_plant::command_mode::ROTATING_PHASOR */
+#define CRANE_COMMAND_MODE_DUTY_CYCLES 2u /* controller_to_plant::command_mode::DUTY_CYCLES */
+#define CRANE_INVERTER_MODEL_AVERAGE 0u /* plant_info::inverter_model::AVERAGE */
+#define CRANE_INVERTER_MODEL_SWITCHING 1u /* plant_info::inverter_model::SWITCHING */
 #define CRANE_CONTROL_KIND_PAUSE 1u /* control::control_kind::PAUSE */
 #define CRANE_CONTROL_KIND_RESUME 2u /* control::control_kind::RESUME */
 #define CRANE_CONTROL_KIND_RESET 3u /* control::control_kind::RESET */
@@ -166,7 +177,8 @@ typedef struct crane_connection crane_connection;
 typedef struct crane_control crane_control;
 
 /**
- * One drive's parameters.
+ * One drive's parameters. A value of 0 for an optional element (chopper, capacitance,
+ * delays, dead time) means the element is absent from the model.
  */
 typedef struct crane_drive_info {
     /**
@@ -177,6 +189,15 @@ typedef struct crane_drive_info {
      * Encoder counts per motor revolution (after quadrature); 0 means ideal (no quantisation).
      */
     uint32_t encoder_counts_per_rev;
+    /**
+     * See [`inverter_model`].
+     */
+    uint32_t inverter_model;
+    /**
+     * 1 when both drives share one DC link (then the DC-link values of both drives are
+     * those of the one link), else 0.
+     */
+    uint32_t dc_link_shared;
     /**
      * Stator resistance R1 [Ω].
      */
@@ -219,11 +240,12 @@ typedef struct crane_drive_info {
      */
     double brake_torque_nm;
     /**
-     * DC-link voltage [V].
+     * Nominal DC-link voltage [V] (the link's actual voltage is in the state).
      */
     double dc_link_voltage_v;
     /**
-     * Largest stator voltage magnitude the inverter applies, U_dc/√3 [V].
+     * Largest stator voltage magnitude the inverter applies at the nominal DC-link voltage,
+     * U_dc/√3 [V] (it follows the actual DC-link voltage).
      */
     double voltage_limit_v;
     /**
@@ -234,6 +256,54 @@ typedef struct crane_drive_info {
      * Encoder speed window [s].
      */
     double encoder_speed_window_s;
+    /**
+     * Rotor inertia on the motor shaft [kg·m²] (in front of the gear).
+     */
+    double rotor_inertia_kgm2;
+    /**
+     * Phase sequence of this drive's direct-on-line supply: +1 (β = +sin) or −1.
+     */
+    double grid_direction;
+    /**
+     * Switching inverter: carrier frequency [Hz].
+     */
+    double carrier_frequency_hz;
+    /**
+     * Switching inverter: dead time per switching edge [s].
+     */
+    double dead_time_s;
+    /**
+     * DC-link capacitance [F].
+     */
+    double dc_link_capacitance_f;
+    /**
+     * Over-voltage trip level of the DC link [V].
+     */
+    double overvoltage_trip_v;
+    /**
+     * Under-voltage trip level of the DC link [V].
+     */
+    double undervoltage_trip_v;
+    /**
+     * Brake chopper switches on above this DC-link voltage [V].
+     */
+    double chopper_on_v;
+    /**
+     * Brake chopper switches off below this DC-link voltage [V].
+     */
+    double chopper_off_v;
+    /**
+     * Brake chopper resistance [Ω].
+     */
+    double chopper_resistance_ohm;
+    /**
+     * Holding brake: delay from the inverter switching off to the brake holding [s].
+     */
+    double brake_engage_delay_s;
+    /**
+     * Holding brake: delay from the inverter enabling to the brake releasing [s].
+     */
+    double brake_release_delay_s;
 } crane_drive_info;
 
 /**
@@ -359,6 +429,15 @@ typedef struct crane_plant_info {
      * The same for the derricking inverter.
      */
     uint32_t derricking_command_delay_periods;
+    /**
+     * Grid line-to-line RMS voltage [V] (feeds the rectifiers; the direct-on-line supply is
+     * the phase voltage of peak √(2/3)·U_LL, see docs/protocol.md).
+     */
+    double grid_line_voltage_v;
+    /**
+     * Grid frequency [Hz].
+     */
+    double grid_frequency_hz;
 } crane_plant_info;
 
 /**
@@ -396,9 +475,20 @@ typedef struct crane_drive_state {
      */
     double encoder_speed_rad_s;
     /**
-     * DC-link voltage [V].
+     * DC-link voltage, as the inverter measures it [V].
      */
     double dc_link_voltage_v;
+    /**
+     * Simulated time at which the phase currents above were sampled [s] (the state's
+     * `sim_time_s` for the average-value inverter; the carrier peak or valley before it for the
+     * switching inverter).
+     */
+    double current_sample_time_s;
+    /**
+     * Fraction of the last control period the brake chopper conducted [0..1] (the drive
+     * commands its chopper, so it knows this).
+     */
+    double chopper_duty;
     /**
      * Inverter status, see [`status`].
      */
@@ -415,6 +505,14 @@ typedef struct crane_drive_state {
      * Faults injected through the control service, see [`crate::wire::control::injected`].
      */
     uint32_t injected_faults;
+    /**
+     * Holding brake, see [`brake_state`].
+     */
+    uint32_t brake_state;
+    /**
+     * [`crate::wire::controller_to_plant::command_mode`] of the command the inverter applies.
+     */
+    uint32_t command_mode;
     /**
      * Rotor flux linkage α (referred to the stator) [Wb].
      */
@@ -447,6 +545,14 @@ typedef struct crane_drive_state {
      * True rotor mechanical angle, unwrapped [rad].
      */
     double rotor_angle_rad;
+    /**
+     * True DC-link voltage [V].
+     */
+    double dc_link_true_voltage_v;
+    /**
+     * Rectifier (grid side) current into the DC link, mean over the last control period [A].
+     */
+    double rectifier_current_a;
 } crane_drive_state;
 
 /**
@@ -558,7 +664,8 @@ typedef struct crane_timing_counters {
      */
     uint64_t clamped_commands;
     /**
-     * Realtime: periods whose work ended after their deadline.
+     * Realtime: periods whose work ended after their deadline; the sum of the three
+     * `overruns_*` counters below.
      */
     uint64_t deadline_overruns;
     /**
@@ -577,6 +684,26 @@ typedef struct crane_timing_counters {
      * Largest wake-up latency so far [ns] (realtime).
      */
     uint64_t max_wakeup_latency_ns;
+    /**
+     * Realtime overruns caused by the operating system: the loop woke up too late to finish
+     * the period's work in time.
+     */
+    uint64_t overruns_woken_late;
+    /**
+     * Realtime overruns caused by the plant: it woke up in time, but its own work (step,
+     * publish, housekeeping) took longer than the time left.
+     */
+    uint64_t overruns_work_too_long;
+    /**
+     * Realtime overruns caused by the controller: the plant waited for the command inside the
+     * command window and ran past the deadline.
+     */
+    uint64_t overruns_waited_for_command;
+    /**
+     * Realtime: periods skipped (not simulated) to get back onto the wall clock after the
+     * loop fell more than a period behind (`--missed-periods skip`).
+     */
+    uint64_t skipped_periods;
 } crane_timing_counters;
 
 /**
@@ -634,25 +761,53 @@ typedef struct crane_plant_state {
 } crane_plant_state;
 
 /**
- * Stator voltage reference of one drive.
+ * Stator voltage reference of one drive. Only the fields of the selected [`command_mode`] are
+ * read; the others should be 0.
  */
 typedef struct crane_drive_command {
     /**
-     * Stator voltage reference α (amplitude-invariant αβ frame) [V].
+     * See [`command_mode`]. 0 = αβ hold, so a command built field by field from zeros keeps
+     * protocol version 1's meaning.
      */
-    double u_alpha_v;
-    /**
-     * Stator voltage reference β [V].
-     */
-    double u_beta_v;
+    uint32_t mode;
     /**
      * See [`drive_flags`].
      */
     uint32_t flags;
     /**
-     * Always 0.
+     * Mode αβ hold: stator voltage reference α (amplitude-invariant αβ frame) [V].
      */
-    uint32_t _reserved;
+    double u_alpha_v;
+    /**
+     * Mode αβ hold: stator voltage reference β [V].
+     */
+    double u_beta_v;
+    /**
+     * Mode rotating phasor: magnitude of the stator voltage vector [V].
+     */
+    double phasor_amplitude_v;
+    /**
+     * Mode rotating phasor: angle of the vector in the αβ frame at the start of the period
+     * the command answers [rad].
+     */
+    double phasor_angle_rad;
+    /**
+     * Mode rotating phasor: electrical angular speed of the vector [rad/s] (positive: α
+     * towards β).
+     */
+    double phasor_speed_rad_s;
+    /**
+     * Mode duty cycles: phase a leg duty cycle [0..1].
+     */
+    double duty_a;
+    /**
+     * Mode duty cycles: phase b leg duty cycle [0..1].
+     */
+    double duty_b;
+    /**
+     * Mode duty cycles: phase c leg duty cycle [0..1].
+     */
+    double duty_c;
 } crane_drive_command;
 
 /**

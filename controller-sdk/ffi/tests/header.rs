@@ -9,7 +9,9 @@
 //! The header compiles as C99 and C++17 with `-Wall -Wextra -Werror -pedantic`, and the C
 //! compiler agrees with Rust on the size and alignment of every payload.
 
-use crane_controller_sdk::wire::{self, control, controller_to_plant, plant_to_controller};
+use crane_controller_sdk::wire::{
+    self, control, controller_to_plant, plant_info, plant_to_controller,
+};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -52,10 +54,16 @@ fn sdk_constants() -> Vec<Constant> {
     constants!(c, "CLOCK_MODE", wire::clock_mode: LOCKSTEP, REALTIME);
     constants!(c, "WAIT_MODE", wire::wait_mode: SPIN, EVENT);
     constants!(c, "STATUS", plant_to_controller::status: OFF, RUNNING, TRIPPED);
-    constants!(c, "FAULT", plant_to_controller::fault: NONE, OVERCURRENT, COMMAND_TIMEOUT, LIMIT_SWITCH);
+    constants!(c, "FAULT", plant_to_controller::fault: NONE, OVERCURRENT, COMMAND_TIMEOUT, LIMIT_SWITCH,
+        OVERVOLTAGE, UNDERVOLTAGE);
+    constants!(c, "BRAKE_STATE", plant_to_controller::brake_state: ENGAGED, RELEASING, RELEASED,
+        ENGAGING);
     constants!(c, "COMMAND_FLAGS", plant_to_controller::command_flags: CLAMPED, REJECTED);
     constants!(c, "PLANT_FLAGS", plant_to_controller::plant_flags: FINAL, PAUSED);
     constants!(c, "DRIVE_FLAGS", controller_to_plant::drive_flags: ENABLE, FAULT_RESET);
+    constants!(c, "COMMAND_MODE", controller_to_plant::command_mode: ALPHA_BETA_HOLD,
+        ROTATING_PHASOR, DUTY_CYCLES);
+    constants!(c, "INVERTER_MODEL", plant_info::inverter_model: AVERAGE, SWITCHING);
     constants!(c, "CONTROL_KIND", control::control_kind: PAUSE, RESUME, RESET, LOAD_MASS, WIND,
         PHASE_LOSS, DC_LINK, ENCODER, CURRENT_OFFSET, CLEAR_FAULTS, CANCEL);
     constants!(c, "DRIVE_ID", control::drive_id: SLEWING, DERRICKING);
