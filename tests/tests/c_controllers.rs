@@ -75,7 +75,15 @@ fn c_bin(dir: &Path, name: &str) -> PathBuf {
 fn spawn_c(inst: &mut Instance, dir: &Path, name: &str, args: &[&str]) -> usize {
     let mut cmd = Command::new(c_bin(dir, name));
     cmd.arg("--instance").arg(&inst.name).args(args);
+    uses_its_rpath(&mut cmd);
     inst.spawn(name, cmd)
+}
+
+/// `cargo test` sets LD_LIBRARY_PATH (target/release first), which wins over a program's
+/// rpath: without this a C program could load a stale target/release/libcrane_hil.so instead
+/// of the one it was linked with.
+fn uses_its_rpath(cmd: &mut Command) {
+    cmd.env_remove("LD_LIBRARY_PATH");
 }
 
 fn json_line(out: &std::process::Output) -> serde_json::Value {
@@ -110,10 +118,9 @@ fn makefile_builds_shared_and_static_programs_outside_the_source_tree() {
         assert!(out.status.success(), "LINK={link}: {}", stderr(&out));
         for program in ["crane-c-loop", "crane-c-firmware"] {
             // Each program runs (prints its usage) with the library it was linked with.
-            let help = Command::new(c_bin(&build, program))
-                .arg("--help")
-                .output()
-                .expect("runs");
+            let mut help = Command::new(c_bin(&build, program));
+            uses_its_rpath(&mut help);
+            let help = help.arg("--help").output().expect("runs");
             assert!(stdout(&help).contains("--instance"), "{program} {link}");
         }
     }
@@ -308,4 +315,45 @@ fn a_sigkilled_c_controller_trips_the_drives() {
     })
     .expect("a new C controller took over");
     inst.kill(again);
+}
+
+#[test]
+fn the_c_api_reports_errors_by_code_and_message_and_drives_the_control_service() {
+    if !have("cc") {
+        eprintln!("SKIPPED: needs `cc`");
+        return;
+    }
+    let mut inst = Instance::new("c-api");
+    let program = inst.path("api_test");
+    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("c/api_test.c");
+    let include = Path::new(env!("CARGO_MANIFEST_DIR")).join("../controller-sdk/ffi/include");
+    let out = Command::new("cc")
+        .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I"])
+        .arg(&include)
+        .arg(&source)
+        .arg("-o")
+        .arg(&program)
+        .arg(format!("-L{}", lib_dir().display()))
+        .args([
+            "-lcrane_hil",
+            &format!("-Wl,-rpath,{}", lib_dir().display()),
+            "-lm",
+        ])
+        .output()
+        .expect("cc runs");
+    assert!(out.status.success(), "cc api_test.c: {}", stderr(&out));
+    // Realtime, so that the plant advances (and answers control requests) whoever commands it;
+    // the long command timeout keeps the drives from tripping meanwhile.
+    inst.spawn_plant(&["--clock", "realtime", "--command-timeout-ms", "60000"]);
+    let mut cmd = Command::new(&program);
+    cmd.arg(&inst.name);
+    uses_its_rpath(&mut cmd);
+    let k = inst.spawn("api_test", cmd);
+    let out = inst.wait(k, LONG);
+    assert!(
+        out.status.success() && stdout(&out).contains("api test passed"),
+        "{}{}",
+        stdout(&out),
+        stderr(&out)
+    );
 }

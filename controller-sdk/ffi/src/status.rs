@@ -2,6 +2,7 @@
 
 use crane_controller_sdk::error::{ConnectError, ReceiveError, RunError, SendError};
 use crane_controller_sdk::fault_injection::ControlError;
+use crane_controller_sdk::isolation::InstanceCheckError;
 use std::cell::RefCell;
 use std::ffi::{c_char, CString};
 
@@ -111,7 +112,9 @@ impl Failure {
 impl From<ConnectError> for Failure {
     fn from(e: ConnectError) -> Self {
         let status = match &e {
-            ConnectError::Location(_) => CraneStatus::InvalidArgument,
+            ConnectError::Location(_) | ConnectError::Unsafe(InstanceCheckError::Location(_)) => {
+                CraneStatus::InvalidArgument
+            }
             ConnectError::Unsafe(_) => CraneStatus::UnsafeInstance,
             ConnectError::PlantNotRunning { .. } => CraneStatus::PlantNotRunning,
             ConnectError::ProtocolMismatch { .. }
@@ -161,7 +164,9 @@ impl From<RunError> for Failure {
 impl From<ControlError> for Failure {
     fn from(e: ControlError) -> Self {
         let status = match &e {
-            ControlError::Location(_) => CraneStatus::InvalidArgument,
+            ControlError::Location(_) | ControlError::Unsafe(InstanceCheckError::Location(_)) => {
+                CraneStatus::InvalidArgument
+            }
             ControlError::Unsafe(_) => CraneStatus::UnsafeInstance,
             ControlError::PlantNotRunning { .. } => CraneStatus::PlantNotRunning,
             ControlError::NotAPlantService { .. } => CraneStatus::Incompatible,
