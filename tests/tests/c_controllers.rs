@@ -1,7 +1,9 @@
-//! The C example controllers (`examples/c`, built by its Makefile against libcrane_hil) as real
-//! processes against `crane-plant serve`: the C ABI of the SDK end to end.
+//! The C and C++ example controllers (`examples/c`, `examples/cpp`, built by their Makefiles
+//! against libcrane_hil) as real processes against `crane-plant serve`: the C ABI of the SDK
+//! end to end.
 //!
-//! Needs `make` and a C compiler (`cc`); without them each test prints SKIPPED and returns.
+//! Needs `make` and the C and C++ compilers (`cc`, `c++`); without them each test prints
+//! SKIPPED and returns.
 
 use crane_controller_sdk::wire::plant_to_controller::{fault, status};
 use crane_hil_tests::{
@@ -40,26 +42,28 @@ fn make(dir: &str, build: &Path, vars: &[&str]) -> std::process::Output {
         .expect("make runs")
 }
 
-/// The C programs, built once per test process into target/release/c-examples (never into
-/// the source tree); `None` (after printing SKIPPED) without make or cc.
+/// The C and C++ programs, built once per test process into target/release/c-examples (never
+/// into the source tree); `None` (after printing SKIPPED) without make, cc or c++.
 fn c_programs() -> Option<&'static Path> {
     static BUILT: OnceLock<Option<PathBuf>> = OnceLock::new();
     BUILT
         .get_or_init(|| {
-            if !have("make") || !have("cc") {
+            if !have("make") || !have("cc") || !have("c++") {
                 eprintln!(
-                    "SKIPPED: the C example tests need `make` and `cc` (apt-get install make gcc)"
+                    "SKIPPED: the C/C++ example tests need `make`, `cc` and `c++` (apt-get install make g++)"
                 );
                 return None;
             }
             let build = bin_dir().join("c-examples");
-            let out = make("c", &build, &[]);
-            assert!(
-                out.status.success(),
-                "make -C examples/c failed:\n{}\n{}",
-                stdout(&out),
-                stderr(&out)
-            );
+            for dir in ["c", "cpp"] {
+                let out = make(dir, &build, &[]);
+                assert!(
+                    out.status.success(),
+                    "make -C examples/{dir} failed:\n{}\n{}",
+                    stdout(&out),
+                    stderr(&out)
+                );
+            }
             Some(build)
         })
         .as_deref()
@@ -105,18 +109,20 @@ fn source_files(dir: &str) -> Vec<String> {
 
 #[test]
 fn makefile_builds_shared_and_static_programs_outside_the_source_tree() {
-    if !have("make") || !have("cc") {
-        eprintln!("SKIPPED: needs `make` and `cc`");
+    if !have("make") || !have("cc") || !have("c++") {
+        eprintln!("SKIPPED: needs `make`, `cc` and `c++`");
         return;
     }
-    let before = source_files("c");
+    let before = (source_files("c"), source_files("cpp"));
     let tmp = std::env::temp_dir().join(format!("crane-hil-c-build-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     for link in ["shared", "static"] {
         let build = tmp.join(link);
         let out = make("c", &build, &[&format!("LINK={link}")]);
         assert!(out.status.success(), "LINK={link}: {}", stderr(&out));
-        for program in ["crane-c-loop", "crane-c-firmware"] {
+        let out = make("cpp", &build, &[&format!("LINK={link}")]);
+        assert!(out.status.success(), "C++ LINK={link}: {}", stderr(&out));
+        for program in ["crane-c-loop", "crane-c-firmware", "crane-cpp-foc"] {
             // Each program runs (prints its usage) with the library it was linked with.
             let mut help = Command::new(c_bin(&build, program));
             uses_its_rpath(&mut help);
@@ -132,7 +138,11 @@ fn makefile_builds_shared_and_static_programs_outside_the_source_tree() {
         "{}",
         stderr(&bad)
     );
-    assert_eq!(source_files("c"), before, "the build wrote into examples/c");
+    assert_eq!(
+        (source_files("c"), source_files("cpp")),
+        before,
+        "the build wrote into the source tree"
+    );
     let _ = std::fs::remove_dir_all(&tmp);
 }
 
@@ -212,6 +222,21 @@ fn c_vf_through_the_firmware_runner_reproduces_the_rust_vf_controller_bit_for_bi
     });
     let text = assert_identical_traces(&rust, &c);
     assert_eq!(text.lines().count(), 30_001 + 1);
+}
+
+#[test]
+fn cpp_vector_control_over_the_raii_wrapper_reproduces_the_rust_foc_controller_bit_for_bit() {
+    let Some(dir) = c_programs() else { return };
+    let mut inst = Instance::new("cpp-foc-bitwise");
+    // 1 s: magnetising (0.25 s), then the speed ramps under current, flux and speed loops.
+    let rust = lockstep_trace(&mut inst, "rust.csv", "1.0", |i| {
+        i.spawn_controller("foc-controller", &[])
+    });
+    let cpp = lockstep_trace(&mut inst, "cpp.csv", "1.0", |i| {
+        spawn_c(i, dir, "crane-cpp-foc", &[])
+    });
+    let text = assert_identical_traces(&rust, &cpp);
+    assert_eq!(text.lines().count(), 20_001 + 1);
 }
 
 #[test]
