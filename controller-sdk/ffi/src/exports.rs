@@ -440,3 +440,78 @@ pub unsafe extern "C" fn crane_run(
         Ok(())
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn last_message() -> String {
+        // SAFETY: crane_last_error_message returns a NUL-terminated string that stays valid
+        // until the next failing call on this thread.
+        unsafe { CStr::from_ptr(crane_last_error_message()) }
+            .to_string_lossy()
+            .into_owned()
+    }
+
+    #[test]
+    fn a_panic_becomes_a_status_and_a_message_not_an_unwind_into_c() {
+        let st = guard(|| panic!("planted failure"));
+        assert_eq!(st, CraneStatus::Panic);
+        let msg = last_message();
+        assert!(
+            msg.contains("planted failure") && msg.contains("bug"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn failures_keep_their_message_per_thread_and_successes_keep_the_last_one() {
+        let st = guard(|| Err(Failure::new(CraneStatus::Timeout, "no state for 2s")));
+        assert_eq!(st, CraneStatus::Timeout);
+        assert_eq!(guard(|| Ok(())), CraneStatus::Ok);
+        assert_eq!(last_message(), "no state for 2s");
+        let other = std::thread::spawn(last_message).join().unwrap();
+        assert_eq!(other, "", "another thread has its own (empty) message");
+    }
+
+    #[test]
+    fn every_status_has_its_c_name_and_unknown_codes_are_named_so() {
+        for s in CraneStatus::all() {
+            // SAFETY: crane_status_name returns a static NUL-terminated string.
+            let name = unsafe { CStr::from_ptr(crane_status_name(s as i32)) };
+            assert_eq!(name, s.name());
+            assert!(name.to_str().unwrap().starts_with("CRANE_STATUS_"));
+        }
+        // SAFETY: as above.
+        let unknown = unsafe { CStr::from_ptr(crane_status_name(-1)) };
+        assert_eq!(unknown.to_str().unwrap(), "unknown status");
+    }
+
+    #[test]
+    fn null_arguments_are_invalid_not_crashes() {
+        // SAFETY: NULL pointers are what is being tested; the functions check them.
+        let st =
+            unsafe { crane_connect(std::ptr::null(), std::ptr::null(), 0, std::ptr::null_mut()) };
+        assert_eq!(st, CraneStatus::InvalidArgument);
+        // SAFETY: as above.
+        let st = unsafe { crane_receive(std::ptr::null(), 0, std::ptr::null_mut()) };
+        assert_eq!(st, CraneStatus::InvalidArgument);
+        assert!(last_message().contains("NULL"));
+        // SAFETY: as above.
+        let st = unsafe {
+            crane_run(
+                c"x".as_ptr(),
+                std::ptr::null(),
+                None,
+                std::ptr::null_mut(),
+                std::ptr::null_mut(),
+            )
+        };
+        assert_eq!(st, CraneStatus::InvalidArgument);
+        assert!(
+            last_message().contains("control step"),
+            "{}",
+            last_message()
+        );
+    }
+}
