@@ -382,3 +382,34 @@ fn the_c_api_reports_errors_by_code_and_message_and_drives_the_control_service()
         stderr(&out)
     );
 }
+
+#[test]
+fn c_controller_in_event_wait_mode_sleeps_on_states_and_notifies_its_commands() {
+    let Some(dir) = c_programs() else { return };
+    let mut inst = Instance::new("c-event");
+    let (trace, report) = (inst.path("ev.csv"), inst.path("ev.json"));
+    let (sim_trace, _) = simulate_reference(&inst, 0.5);
+    // In event mode the plant sleeps until the command's notification: a C controller that
+    // did not notify would leave every period to the command timeout (and trip).
+    let plant = inst.spawn_plant(&[
+        "--wait",
+        "event",
+        "--duration",
+        "0.5",
+        "--command-timeout-ms",
+        "5000",
+        "--trace-rate",
+        "20000",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--report-json",
+        report.to_str().unwrap(),
+    ]);
+    let ctrl = spawn_c(&mut inst, dir, "crane-c-firmware", &["--mode", "dol"]);
+    let c = inst.wait(ctrl, LONG);
+    assert!(c.status.success(), "C controller: {}", stderr(&c));
+    let p = inst.wait(plant, LONG);
+    assert!(p.status.success(), "plant: {}", stderr(&p));
+    assert_eq!(read_json(&report)["counters"]["commands_on_time"], 5000);
+    assert_identical_traces(&sim_trace, &trace);
+}
