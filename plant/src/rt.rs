@@ -72,6 +72,43 @@ pub fn setup_realtime(priority: Option<i32>) -> RtSetup {
     }
 }
 
+/// Pin the calling thread to CPU `cpu` (sched_setaffinity); `false` when the CPU does not
+/// exist or the call is refused.
+pub fn pin_thread_to_cpu(cpu: usize) -> bool {
+    if cpu >= libc::CPU_SETSIZE as usize {
+        return false;
+    }
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET writes inside it for
+    // cpu < CPU_SETSIZE (checked above); pid 0 is the calling thread, and the size passed is
+    // that of the set.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+    }
+}
+
+/// CPU time (user + system) used so far [s]: by this process (`children` false) or by its
+/// children that were waited for (`children` true).
+pub fn cpu_time_s(children: bool) -> f64 {
+    let who = if children {
+        libc::RUSAGE_CHILDREN
+    } else {
+        libc::RUSAGE_SELF
+    };
+    // SAFETY: a zeroed rusage is a valid value for getrusage to overwrite; the pointer is to
+    // this exclusively borrowed local for the call's duration.
+    let (rc, ru) = unsafe {
+        let mut ru: libc::rusage = std::mem::zeroed();
+        (libc::getrusage(who, &mut ru), ru)
+    };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    s(ru.ru_utime) + s(ru.ru_stime)
+}
+
 /// A `Duration` in nanoseconds, saturating.
 pub fn ns(d: Duration) -> u64 {
     d.as_nanos().min(u128::from(u64::MAX)) as u64

@@ -63,7 +63,7 @@ fn view(instance: &str, s: &PlantState, rate: f64) -> String {
          {}\n{}\n\
          trolley z {:.3} m  v {:.3} m/s | jib φ {:.4} rad  ω {:.4} rad/s\n\
          sway along {:+.4} rad  perpendicular {:+.4} rad  total {:.4} rad | rope {:.0} N  tower {:.0} N·m\n\
-         commands: {} on time, {} late, {} stale, {} missing, {} rejected, {} clamped | {} timeouts, {} overruns, wake-up max {:.1} µs\n",
+         commands: {} on time, {} late, {} stale, {} missing, {} rejected, {} clamped | {} timeouts, {} overruns ({} OS / {} plant / {} controller), wake-up max {:.1} µs\n",
         s.sim_time_s,
         s.period_index,
         drive_line("slewing", &s.slewing),
@@ -85,6 +85,9 @@ fn view(instance: &str, s: &PlantState, rate: f64) -> String {
         t.clamped_commands,
         t.command_timeouts,
         t.deadline_overruns,
+        t.overruns_woken_late,
+        t.overruns_work_too_long,
+        t.overruns_waited_for_command,
         t.max_wakeup_latency_ns as f64 / 1000.0
     )
 }

@@ -47,6 +47,13 @@ pub struct Args {
     /// Record the applied command stream here, for `crane-plant replay`.
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Realtime: busy-wait only this long before each deadline and sleep (clock_nanosleep,
+    /// absolute) until then [µs]. The default 1000 µs is longer than the default 100 µs
+    /// control period, so the loop never sleeps and holds a core; a margin below the period
+    /// is a hybrid wait that leaves the core to other work for most of each period (the
+    /// margin must cover the machine's wake-up latency, docs/benchmarks.md).
+    #[arg(long, default_value_t = 1000.0)]
+    spin_margin_us: f64,
     /// Realtime: ask for SCHED_FIFO at this priority and lock memory (needs privileges).
     #[arg(long)]
     rt_priority: Option<i32>,
@@ -76,6 +83,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         a.command_window
     );
     anyhow::ensure!(
+        a.spin_margin_us.is_finite() && (0.0..=1e6).contains(&a.spin_margin_us),
+        "--spin-margin-us {} is invalid: expected a time from 0 to 1e6 µs",
+        a.spin_margin_us
+    );
+    anyhow::ensure!(
         a.record.is_none() || a.clock == ClockKind::Lockstep,
         "--record needs --clock lockstep: the record is written on the period thread, which the \
          real-time loop must not block"
@@ -91,6 +103,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .map(|ms| Duration::from_secs_f64(ms / 1000.0));
     opts.realtime.command_window = a.command_window;
     opts.realtime.missed = a.missed_periods;
+    opts.realtime.spin_ns = (a.spin_margin_us * 1000.0).round() as u64;
     opts.trace = a.out.trace.clone();
     opts.record = a.record.clone();
     opts.trace_every = a.out.trace_every(params.simulation.dt_s)?;
@@ -134,6 +147,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         c.command_timeouts,
         c.deadline_overruns
     );
+    if c.deadline_overruns > 0 {
+        println!(
+            "overruns by cause: {} woken late (the OS), {} work too long (the plant), {} waited for the command (the controller)",
+            c.overruns_woken_late, c.overruns_work_too_long, c.overruns_waited_for_command
+        );
+    }
     if let Some(l) = &report.wakeup_latency_ns {
         println!(
             "wake-up latency: p50 {} ns, p99 {} ns, p99.9 {} ns, max {} ns",

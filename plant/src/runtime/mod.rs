@@ -18,6 +18,7 @@
 
 mod commands;
 mod core;
+mod overruns;
 mod requests;
 mod schedule;
 mod sensors;
@@ -26,6 +27,7 @@ mod wire_map;
 
 pub use self::core::{Closed, Finished, Runtime, RuntimeError, RuntimeOptions};
 pub use commands::{Liveness, Offer, Pacing};
+pub use overruns::{classify_overrun, count_overrun, OverrunCause, PeriodShares, PeriodStamps};
 pub use requests::{bounds, CancelTarget, Request, RequestError, Timed, When};
 pub use schedule::{IMMEDIATE_CAPACITY, TIMED_CAPACITY};
 pub use sensors::{EncoderHealth, SensorFaults};

@@ -26,12 +26,18 @@ pub struct Link {
     /// The instance's iceoryx2 ports.
     pub ports: PlantPorts,
     stop: Arc<AtomicBool>,
+    last_send_ns: u64,
 }
 
 impl Link {
     /// Join a core and the ports; `stop` is set by Ctrl-C / SIGTERM.
     pub fn new(rt: Runtime, ports: PlantPorts, stop: Arc<AtomicBool>) -> Self {
-        Self { rt, ports, stop }
+        Self {
+            rt,
+            ports,
+            stop,
+            last_send_ns: 0,
+        }
     }
 
     /// Whether Ctrl-C / SIGTERM asked to stop.
@@ -84,7 +90,16 @@ impl Link {
     /// is empty.
     #[inline]
     pub fn receive(&mut self) -> Result<Option<Offer>, PortsError> {
-        Ok(self.ports.next_command()?.map(|cmd| self.rt.offer(&cmd)))
+        Ok(self.ports.next_command()?.map(|cmd| {
+            self.last_send_ns = cmd.send_monotonic_ns;
+            self.rt.offer(&cmd)
+        }))
+    }
+
+    /// The controller's send stamp of the last command received [ns, CLOCK_MONOTONIC].
+    #[inline]
+    pub fn last_send_ns(&self) -> u64 {
+        self.last_send_ns
     }
 
     /// Offer every queued command (while paused they are counted stale).

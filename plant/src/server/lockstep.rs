@@ -21,6 +21,39 @@ const LIVENESS_AFTER_NS: u64 = 5_000_000;
 /// Round trips of the first periods (connection set-up, cold caches) are not recorded.
 pub const ROUND_TRIP_WARMUP: u64 = 1000;
 
+/// What the lockstep loop measures of its round trips [ns, CLOCK_MONOTONIC].
+pub struct RoundTrips {
+    /// Publish of a state to receipt of its command.
+    pub total: Histogram<u64>,
+    /// Publish to the controller's send stamp of the command (transport out, the
+    /// controller's receive, step and bookkeeping).
+    pub to_send: Histogram<u64>,
+    /// The controller's send stamp to the plant's receipt (transport back, the plant's
+    /// polling).
+    pub from_send: Histogram<u64>,
+    /// Duration of each housekeeping pass while waiting (connections, control requests).
+    pub housekeeping: Histogram<u64>,
+}
+
+impl RoundTrips {
+    /// Empty histograms (1 ns to 60 s, 3 significant digits).
+    pub fn new() -> Self {
+        let h = || Histogram::new_with_bounds(1, 60_000_000_000, 3).expect("valid bounds");
+        Self {
+            total: h(),
+            to_send: h(),
+            from_send: h(),
+            housekeeping: h(),
+        }
+    }
+}
+
+impl Default for RoundTrips {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 /// Options of the lockstep loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LockstepOptions {
@@ -34,12 +67,8 @@ pub struct LockstepOptions {
 /// Run until stopped. Before the first command the plant waits indefinitely at period 0.
 /// When the controller is lost, the drives trip and the plant, orphaned, runs on at
 /// real-time pace (one period per control period of wall time) until a controller answers
-/// again; then lockstep resumes. `round_trip` gets publish → command receipt [ns].
-pub fn run(
-    l: &mut Link,
-    o: &LockstepOptions,
-    round_trip: &mut Histogram<u64>,
-) -> Result<(), LoopError> {
+/// again; then lockstep resumes. `round_trip` gets publish → command receipt and its phases.
+pub fn run(l: &mut Link, o: &LockstepOptions, round_trip: &mut RoundTrips) -> Result<(), LoopError> {
     let period_ns = (l.rt.plant().params().simulation.control_period_s * 1e9).round() as u64;
     let stall_ns = o.stall_timeout.map(crate::rt::ns);
     let mut orphan_deadline: Option<u64> = None;
@@ -57,9 +86,11 @@ pub fn run(
         let published_at = state.publish_monotonic_ns;
         let mut liveness = Liveness::Alive;
         let mut spins: u32 = 0;
+        let mut sent_ns = 0;
         loop {
             let polled = l.receive()?;
             if polled == Some(Offer::OnTime) {
+                sent_ns = l.last_send_ns();
                 break;
             }
             // The checks below run on empty polls and on stale ones alike, so that a controller
@@ -74,6 +105,9 @@ pub fn run(
                     housekeeping_at = now + HOUSEKEEPING_NS;
                     l.ports.refresh_connections();
                     l.serve_control()?;
+                    let _ = round_trip
+                        .housekeeping
+                        .record(monotonic_ns().saturating_sub(now).max(1));
                     let waited = now - published_at;
                     if orphan_deadline.is_some() {
                         // Free a dead successor's port, so the next one can connect.
@@ -107,7 +141,14 @@ pub fn run(
         let now = monotonic_ns();
         if l.rt.has_on_time() {
             if state.period_index >= ROUND_TRIP_WARMUP {
-                let _ = round_trip.record(now.saturating_sub(published_at).max(1));
+                let _ = round_trip
+                    .total
+                    .record(now.saturating_sub(published_at).max(1));
+                // A send stamp outside [publish, receipt] (another clock, a lying client) is
+                // clamped into it.
+                let sent = sent_ns.clamp(published_at, now.max(published_at));
+                let _ = round_trip.to_send.record((sent - published_at).max(1));
+                let _ = round_trip.from_send.record(now.saturating_sub(sent).max(1));
             }
             orphan_deadline = None;
         } else {

@@ -8,10 +8,10 @@ mod realtime;
 mod report;
 
 pub use link::LoopError;
-pub use lockstep::{LockstepOptions, ROUND_TRIP_WARMUP};
+pub use lockstep::{LockstepOptions, RoundTrips, ROUND_TRIP_WARMUP};
 pub use ports::{PlantPorts, PortsError};
 pub use realtime::{MissedPeriods, RealtimeOptions};
-pub use report::{CountersReport, LatencyReport, ServeReport};
+pub use report::{CountersReport, LatencyReport, PhasesReport, ServeReport};
 
 use crate::model::{Plant, PlantParams};
 use crate::runtime::{plant_info, Pacing, Runtime, RuntimeError, RuntimeOptions};
@@ -183,8 +183,8 @@ pub fn serve(
     let mut link = Link::new(rt, ports, stop);
     on_ready();
     let start = Instant::now();
-    let mut round_trip =
-        hdrhistogram::Histogram::new_with_bounds(1, 60_000_000_000, 3).expect("valid bounds");
+    let cpu_at_start = crate::rt::cpu_time_s(false);
+    let mut round_trip = RoundTrips::new();
     let (outcome, stats) = match opts.clock {
         ClockKind::Lockstep => {
             let o = LockstepOptions {
@@ -199,6 +199,7 @@ pub fn serve(
         },
     };
     let wall_s = start.elapsed().as_secs_f64();
+    let cpu_s = crate::rt::cpu_time_s(false) - cpu_at_start;
     let stopped_by = match outcome {
         Ok(()) => None,
         Err(LoopError::Ports(e)) => return Err(e.into()),
@@ -221,7 +222,13 @@ pub fn serve(
             .as_ref()
             .map(|s| LatencyReport::from_histogram(&s.wakeup_latency_ns)),
         round_trip_ns: (opts.clock == ClockKind::Lockstep)
-            .then(|| LatencyReport::from_histogram(&round_trip)),
+            .then(|| LatencyReport::from_histogram(&round_trip.total)),
+        round_trip_phases: (opts.clock == ClockKind::Lockstep).then(|| PhasesReport {
+            to_controller_send_ns: LatencyReport::from_histogram(&round_trip.to_send),
+            from_controller_send_ns: LatencyReport::from_histogram(&round_trip.from_send),
+            housekeeping_ns: LatencyReport::from_histogram(&round_trip.housekeeping),
+        }),
+        cpu_s,
         trace_rows: finished.trace.map(|t| (t.rows, t.dropped)),
         stopped_by: stopped_by.as_ref().map(ToString::to_string),
     };

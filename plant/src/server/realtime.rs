@@ -8,7 +8,7 @@
 use super::link::{Link, LoopError};
 use super::WaitKind;
 use crate::rt::{monotonic_ns, wait_until_ns};
-use crate::runtime::{Liveness, Offer};
+use crate::runtime::{classify_overrun, count_overrun, Liveness, Offer, PeriodStamps};
 use hdrhistogram::Histogram;
 use std::time::Duration;
 
@@ -28,7 +28,9 @@ pub enum MissedPeriods {
 pub struct RealtimeOptions {
     /// Fraction of the control period the plant waits for the command of that period.
     pub command_window: f64,
-    /// Busy-wait this long before each deadline [ns] (sleep before that).
+    /// Busy-wait this long before each deadline [ns] (sleep before that): the spin margin of
+    /// `serve --spin-margin-us`. At least the control period: the loop never sleeps (one core
+    /// busy); smaller: a hybrid wait that leaves the core to others until the margin.
     pub spin_ns: u64,
     /// Policy for missed periods.
     pub missed: MissedPeriods,
@@ -91,8 +93,9 @@ pub fn run(l: &mut Link, wait: WaitKind, o: &RealtimeOptions) -> Result<Realtime
             k += 1;
             continue;
         }
-        l.publish_state()?;
+        let published_ns = l.publish_state()?.publish_monotonic_ns;
         let close = deadline + window_ns;
+        let mut command_sent_ns = None;
         loop {
             // At most 64 commands per look at the clock: a flooding controller cannot hold the
             // period open past its window.
@@ -100,7 +103,11 @@ pub fn run(l: &mut Link, wait: WaitKind, o: &RealtimeOptions) -> Result<Realtime
             while drained < 64 {
                 match l.receive()? {
                     None => break,
-                    Some(Offer::OnTime | Offer::Late | Offer::Stale) => drained += 1,
+                    Some(Offer::OnTime) => {
+                        command_sent_ns = Some(l.last_send_ns());
+                        drained += 1;
+                    }
+                    Some(Offer::Late | Offer::Stale) => drained += 1,
                 }
             }
             if l.rt.has_on_time() || monotonic_ns() >= close {
@@ -114,12 +121,21 @@ pub fn run(l: &mut Link, wait: WaitKind, o: &RealtimeOptions) -> Result<Realtime
                 }
             }
         }
+        let wait_end_ns = monotonic_ns();
         l.close_period(Liveness::Alive)?;
         if k.is_multiple_of(50) {
             l.ports.refresh_connections();
         }
-        if monotonic_ns() > deadline + period_ns {
-            l.rt.counters_mut().deadline_overruns += 1;
+        let stamps = PeriodStamps {
+            deadline_ns: deadline,
+            woke_ns: woke,
+            published_ns,
+            command_sent_ns,
+            wait_end_ns,
+            end_ns: monotonic_ns(),
+        };
+        if let Some(cause) = classify_overrun(&stamps, period_ns) {
+            count_overrun(l.rt.counters_mut(), cause);
         }
         k += 1;
         stats.periods += 1;

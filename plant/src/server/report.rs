@@ -22,6 +22,11 @@ pub struct ServeReport {
     pub wakeup_latency_ns: Option<LatencyReport>,
     /// Lockstep only: publish of a state to receipt of its command [ns].
     pub round_trip_ns: Option<LatencyReport>,
+    /// Lockstep only: the round trip's phases, split at the controller's send stamp [ns].
+    pub round_trip_phases: Option<PhasesReport>,
+    /// CPU time (user + system) the plant process used during the run [s]; compare with
+    /// `wall_s` (1 core fully busy = `wall_s`).
+    pub cpu_s: f64,
     /// Trace rows written and dropped.
     pub trace_rows: Option<(u64, u64)>,
     /// Why the run stopped before its end, if it did (a write error, divergence).
@@ -59,6 +64,19 @@ impl LatencyReport {
     }
 }
 
+/// The phases of the lockstep round trip [ns].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PhasesReport {
+    /// Publish of the state to the controller's send stamp of its command (transport out,
+    /// the controller's receive, step and bookkeeping).
+    pub to_controller_send_ns: LatencyReport,
+    /// The controller's send stamp to the plant's receipt (transport back, plant polling).
+    pub from_controller_send_ns: LatencyReport,
+    /// Each housekeeping pass of the waiting plant (every 5 ms: connections, control
+    /// requests).
+    pub housekeeping_ns: LatencyReport,
+}
+
 /// [`TimingCounters`] for the JSON report, plus what only the report carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[allow(missing_docs)]
@@ -70,7 +88,15 @@ pub struct CountersReport {
     pub missing_commands: u64,
     pub rejected_commands: u64,
     pub clamped_commands: u64,
+    /// Real time: periods whose work ended after the next deadline; the sum of the three
+    /// `overruns_*` (docs/protocol.md §8.5).
     pub deadline_overruns: u64,
+    /// Overruns charged to the operating system (the loop woke late).
+    pub overruns_woken_late: u64,
+    /// Overruns charged to the plant (its own work took the largest share).
+    pub overruns_work_too_long: u64,
+    /// Overruns charged to the controller (waiting for its command took the largest share).
+    pub overruns_waited_for_command: u64,
     pub command_timeouts: u64,
     pub trace_rows_dropped: u64,
     pub max_wakeup_latency_ns: u64,
@@ -90,6 +116,9 @@ impl CountersReport {
             rejected_commands: c.rejected_commands,
             clamped_commands: c.clamped_commands,
             deadline_overruns: c.deadline_overruns,
+            overruns_woken_late: c.overruns_woken_late,
+            overruns_work_too_long: c.overruns_work_too_long,
+            overruns_waited_for_command: c.overruns_waited_for_command,
             command_timeouts: c.command_timeouts,
             trace_rows_dropped: c.trace_rows_dropped,
             max_wakeup_latency_ns: c.max_wakeup_latency_ns,

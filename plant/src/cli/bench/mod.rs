@@ -1,11 +1,17 @@
 //! `crane-plant bench`: step cost, closed-loop latency against its baselines, real-time pacing.
+//! Latency lives in `latency.rs` (its modes in a list there), the cache-line floor in
+//! `cache_line.rs`, the real-time run in `realtime.rs`; this file has the step cost and what
+//! they share (spawning, reaping, the plant with a controller).
 
+mod cache_line;
+mod latency;
 mod pingpong;
+mod realtime;
 
 use crane_plant::model::{Plant, PlantParams};
 use crane_plant::offline::{simulate, GridSource, OfflineOptions};
 use serde_json::{json, Value};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -27,21 +33,11 @@ enum What {
         #[arg(long, default_value_t = 2_000_000)]
         steps: u64,
     },
-    /// Lockstep round trip with echo-controller (spin and event), bare iceoryx2 and UDP.
-    Latency {
-        /// Round trips per mode (after a warm-up of 1000).
-        #[arg(long, default_value_t = 100_000)]
-        count: u64,
-    },
+    /// Lockstep round trip with echo-controller (spin and event), bare iceoryx2, UDP and the
+    /// cache-line floor, interleaved over repeats.
+    Latency(latency::LatencyArgs),
     /// The real-time server at its default step with echo-controller.
-    Realtime {
-        /// Wall-clock duration [s].
-        #[arg(long, default_value_t = 60.0)]
-        duration: f64,
-        /// Run the plant with SCHED_FIFO at this priority (needs privileges).
-        #[arg(long)]
-        rt_priority: Option<i32>,
-    },
+    Realtime(realtime::RealtimeArgs),
     /// All three.
     All {
         /// Round trips per latency mode.
@@ -71,8 +67,6 @@ enum What {
     },
 }
 
-const WARMUP: u64 = 1000;
-
 pub fn run(a: Args) -> anyhow::Result<()> {
     let mut out = serde_json::Map::new();
     match a.what {
@@ -88,19 +82,22 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         What::Step { steps } => {
             out.insert("step".into(), bench_step(steps)?);
         }
-        What::Latency { count } => {
-            out.insert("latency".into(), bench_latency(count)?);
+        What::Latency(args) => {
+            out.insert("latency".into(), latency::bench(&args)?);
         }
-        What::Realtime {
-            duration,
-            rt_priority,
-        } => {
-            out.insert("realtime".into(), bench_realtime(duration, rt_priority)?);
+        What::Realtime(args) => {
+            out.insert("realtime".into(), realtime::bench(&args)?);
         }
         What::All { count, duration } => {
             out.insert("step".into(), bench_step(2_000_000)?);
-            out.insert("latency".into(), bench_latency(count)?);
-            out.insert("realtime".into(), bench_realtime(duration, None)?);
+            out.insert(
+                "latency".into(),
+                latency::bench(&latency::LatencyArgs::with_count(count))?,
+            );
+            out.insert(
+                "realtime".into(),
+                realtime::bench(&realtime::RealtimeArgs::with_duration(duration))?,
+            );
         }
     }
     out.insert("machine".into(), machine());
@@ -124,8 +121,20 @@ fn machine() -> Value {
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(0);
-    println!("machine: {cpu}, {cores} cores");
-    json!({ "cpu": cpu, "cores": cores })
+    let load = loadavg();
+    println!("machine: {cpu}, {cores} cores; load average now {load}");
+    json!({ "cpu": cpu, "cores": cores, "loadavg_at_end": load })
+}
+
+/// The 1, 5 and 15 minute load averages (how busy the shared machine was).
+pub(crate) fn loadavg() -> Value {
+    let t = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    let v: Vec<f64> = t
+        .split_whitespace()
+        .take(3)
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    json!(v)
 }
 
 fn bench_step(steps: u64) -> anyhow::Result<Value> {
@@ -190,7 +199,7 @@ fn bench_closed_loop(params: &PlantParams) -> anyhow::Result<Value> {
     }))
 }
 
-fn bin_path(name: &str) -> anyhow::Result<PathBuf> {
+pub(crate) fn bin_path(name: &str) -> anyhow::Result<PathBuf> {
     let exe = std::env::current_exe()?;
     let p = exe.with_file_name(name);
     anyhow::ensure!(
@@ -201,7 +210,7 @@ fn bin_path(name: &str) -> anyhow::Result<PathBuf> {
     Ok(p)
 }
 
-struct Reaped(Child);
+pub(crate) struct Reaped(pub(crate) Child);
 
 impl Drop for Reaped {
     fn drop(&mut self) {
@@ -210,7 +219,7 @@ impl Drop for Reaped {
     }
 }
 
-fn spawn(cmd: &mut Command) -> anyhow::Result<Reaped> {
+pub(crate) fn spawn(cmd: &mut Command) -> anyhow::Result<Reaped> {
     Ok(Reaped(
         cmd.stdin(Stdio::null())
             .stdout(Stdio::null())
@@ -219,7 +228,7 @@ fn spawn(cmd: &mut Command) -> anyhow::Result<Reaped> {
     ))
 }
 
-fn finish(mut c: Reaped, what: &str, timeout: Duration) -> anyhow::Result<()> {
+pub(crate) fn finish(mut c: Reaped, what: &str, timeout: Duration) -> anyhow::Result<()> {
     let start = Instant::now();
     loop {
         if let Some(status) = c.0.try_wait()? {
@@ -234,18 +243,60 @@ fn finish(mut c: Reaped, what: &str, timeout: Duration) -> anyhow::Result<()> {
     }
 }
 
-fn temp(name: &str) -> PathBuf {
+pub(crate) fn temp(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("crane-bench-{}-{name}", std::process::id()))
 }
 
-fn instance(tag: &str) -> String {
+pub(crate) fn instance(tag: &str) -> String {
     format!("bench{}-{tag}", std::process::id())
 }
 
-/// Serve with echo-controller; returns the plant's JSON report.
-fn serve_with_echo(tag: &str, serve_args: &[&str]) -> anyhow::Result<Value> {
+/// The controller of a served run: echo-controller, or a user's command line in which
+/// `{instance}` is replaced by the instance name (`--instance NAME` is appended when it has
+/// none).
+pub(crate) enum ControllerCmd<'a> {
+    /// `echo-controller` with these extra arguments.
+    Echo(&'a [&'a str]),
+    /// A user's command line.
+    User(&'a [String]),
+}
+
+impl ControllerCmd<'_> {
+    fn command(&self, inst: &str) -> anyhow::Result<Command> {
+        match self {
+            Self::Echo(extra) => {
+                let mut c = Command::new(bin_path("echo-controller")?);
+                c.args(["--instance", inst]).args(*extra);
+                Ok(c)
+            }
+            Self::User(argv) => {
+                let (program, rest) = argv
+                    .split_first()
+                    .ok_or_else(|| anyhow::anyhow!("--controller needs a command"))?;
+                let mut c = Command::new(program);
+                let mut named = false;
+                for a in rest {
+                    named |= a.contains("{instance}");
+                    c.arg(a.replace("{instance}", inst));
+                }
+                if !named {
+                    c.args(["--instance", inst]);
+                }
+                Ok(c)
+            }
+        }
+    }
+}
+
+/// Serve with a controller; returns the plant's JSON report.
+pub(crate) fn serve_with(
+    tag: &str,
+    serve_args: &[&str],
+    controller: &ControllerCmd<'_>,
+) -> anyhow::Result<Value> {
     let inst = instance(tag);
     let report = temp(&format!("{tag}.json"));
+    let controller_log = temp(&format!("{tag}.controller.log"));
     let plant = spawn(
         Command::new(std::env::current_exe()?)
             .args(["serve", "--instance", &inst])
@@ -253,16 +304,32 @@ fn serve_with_echo(tag: &str, serve_args: &[&str]) -> anyhow::Result<Value> {
             .arg("--report-json")
             .arg(&report),
     )?;
-    let echo = spawn(Command::new(bin_path("echo-controller")?).args(["--instance", &inst]))?;
-    finish(plant, "plant", Duration::from_secs(600))?;
-    let _ = finish(echo, "echo-controller", Duration::from_secs(10));
+    let mut cmd = controller.command(&inst)?;
+    let log = std::fs::File::create(&controller_log)?;
+    let ctrl = Reaped(
+        cmd.stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .map_err(|e| anyhow::anyhow!("cannot start the controller {cmd:?}: {e}"))?,
+    );
+    let served = finish(plant, "plant", Duration::from_secs(600));
+    let _ = finish(ctrl, "controller", Duration::from_secs(10));
     let _ = crane_controller_sdk::wire::remove_instance_files(&inst);
+    let log = std::fs::read_to_string(&controller_log).unwrap_or_default();
+    let _ = std::fs::remove_file(&controller_log);
+    if let Err(e) = served {
+        let tail: Vec<&str> = log.lines().rev().take(10).collect();
+        let tail: Vec<&str> = tail.into_iter().rev().collect();
+        anyhow::bail!("{e}; the controller's last messages:\n{}", tail.join("\n"));
+    }
     let text = std::fs::read_to_string(&report)?;
     let _ = std::fs::remove_file(&report);
     Ok(serde_json::from_str(&text)?)
 }
 
-fn percentiles(h: &hdrhistogram::Histogram<u64>) -> Value {
+/// Percentiles of a histogram, with the keys of the plant's report [ns].
+pub(crate) fn percentiles(h: &hdrhistogram::Histogram<u64>) -> Value {
     json!({
         "p50_ns": h.value_at_quantile(0.5),
         "p90_ns": h.value_at_quantile(0.9),
@@ -271,115 +338,4 @@ fn percentiles(h: &hdrhistogram::Histogram<u64>) -> Value {
         "max_ns": h.max(),
         "count": h.len(),
     })
-}
-
-fn bench_latency(count: u64) -> anyhow::Result<Value> {
-    let params = PlantParams::default();
-    let periods = count + WARMUP;
-    let duration = format!("{}", periods as f64 * params.simulation.control_period_s);
-    let mut modes = serde_json::Map::new();
-    for (mode, wait) in [("plant_spin", "spin"), ("plant_event", "event")] {
-        let r = serve_with_echo(
-            mode,
-            &[
-                "--clock",
-                "lockstep",
-                "--wait",
-                wait,
-                "--duration",
-                &duration,
-            ],
-        )?;
-        modes.insert(mode.into(), r["round_trip_ns"].clone());
-    }
-    // Bare iceoryx2 ping-pong between two processes.
-    let inst = instance("raw");
-    let pong = spawn(Command::new(std::env::current_exe()?).args([
-        "bench",
-        "pong-iceoryx2",
-        "--instance",
-        &inst,
-        "--total",
-        &(count + WARMUP).to_string(),
-    ]))?;
-    let h = pingpong::iceoryx2_ping(&inst, count, WARMUP)?;
-    let _ = finish(pong, "iceoryx2 pong", Duration::from_secs(10));
-    let _ = crane_controller_sdk::wire::remove_instance_files(&inst);
-    modes.insert("iceoryx2_raw".into(), percentiles(&h));
-    // UDP over loopback: blocking receives (how socket co-simulations usually wait) and
-    // busy-polled non-blocking receives (the same waiting strategy as plant_spin).
-    for (mode, blocking) in [("udp", true), ("udp_spin", false)] {
-        let port = std::net::UdpSocket::bind("127.0.0.1:0")?
-            .local_addr()?
-            .port();
-        let socket = std::net::UdpSocket::bind("127.0.0.1:0")?;
-        let mut cmd = Command::new(std::env::current_exe()?);
-        cmd.args(["bench", "pong-udp", "--port", &port.to_string(), "--total"])
-            .arg((count + WARMUP).to_string());
-        if blocking {
-            cmd.arg("--blocking");
-        }
-        let pong = spawn(&mut cmd)?;
-        std::thread::sleep(Duration::from_millis(100));
-        let peer = format!("127.0.0.1:{port}");
-        let h = pingpong::udp_ping(&socket, &peer, count, WARMUP, blocking)?;
-        let _ = finish(pong, "UDP pong", Duration::from_secs(10));
-        modes.insert(mode.into(), percentiles(&h));
-    }
-
-    println!("latency: round trip, {count} samples each (after {WARMUP} warm-up), state {} B out, command {} B back", std::mem::size_of::<crane_controller_sdk::wire::PlantState>(), std::mem::size_of::<crane_controller_sdk::wire::ControllerCommand>());
-    println!(
-        "{:<14} {:>9} {:>9} {:>9} {:>9} {:>10}",
-        "mode", "p50 µs", "p90 µs", "p99 µs", "p99.9 µs", "max µs"
-    );
-    for (mode, v) in &modes {
-        let us = |k: &str| v[k].as_f64().unwrap_or(f64::NAN) / 1000.0;
-        println!(
-            "{mode:<14} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1}",
-            us("p50_ns"),
-            us("p90_ns"),
-            us("p99_ns"),
-            us("p999_ns"),
-            us("max_ns")
-        );
-    }
-    let q = |m: &str, k: &str| modes[m][k].as_f64().unwrap_or(f64::NAN);
-    println!(
-        "ratios: plant_spin / iceoryx2_raw = {:.2} at p50, {:.2} at p99; udp / plant_spin = {:.1} at p50",
-        q("plant_spin", "p50_ns") / q("iceoryx2_raw", "p50_ns"),
-        q("plant_spin", "p99_ns") / q("iceoryx2_raw", "p99_ns"),
-        q("udp", "p50_ns") / q("plant_spin", "p50_ns")
-    );
-    Ok(Value::Object(modes))
-}
-
-fn bench_realtime(duration: f64, rt_priority: Option<i32>) -> anyhow::Result<Value> {
-    let d = format!("{duration}");
-    let prio = rt_priority.map(|p| p.to_string());
-    let mut args = vec!["--clock", "realtime", "--duration", &d];
-    if let Some(p) = &prio {
-        args.extend(["--rt-priority", p.as_str()]);
-    }
-    let r = serve_with_echo("realtime", &args)?;
-    let c = &r["counters"];
-    let steps = r["steps"].as_u64().unwrap_or(0);
-    let periods = (steps / 2).max(1);
-    let overruns = c["deadline_overruns"].as_u64().unwrap_or(0);
-    let v = json!({
-        "steps": steps,
-        "wall_s": r["wall_s"],
-        "achieved_step_rate_hz": steps as f64 / r["wall_s"].as_f64().unwrap_or(f64::NAN),
-        "overruns": overruns,
-        "overrun_fraction": overruns as f64 / periods as f64,
-        "late_commands": c["late_commands"],
-        "missing_commands": c["missing_commands"],
-        "jitter_p50_ns": r["wakeup_latency_ns"]["p50_ns"],
-        "jitter_p99_ns": r["wakeup_latency_ns"]["p99_ns"],
-        "jitter_p999_ns": r["wakeup_latency_ns"]["p999_ns"],
-        "jitter_max_ns": r["wakeup_latency_ns"]["max_ns"],
-        "rt_priority": rt_priority,
-    });
-    println!("realtime: {v}");
-    let _ = Path::new("");
-    Ok(v)
 }

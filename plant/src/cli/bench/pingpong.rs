@@ -69,12 +69,30 @@ where
     Ok((publisher, subscriber))
 }
 
-/// The ping side: `count` round trips after `warmup`; returns the round-trip histogram.
-pub fn iceoryx2_ping(instance: &str, count: u64, warmup: u64) -> anyhow::Result<Histogram<u64>> {
+/// Round trips of the iceoryx2 baseline, split at the pong side's send stamp [ns].
+pub struct RawRoundTrips {
+    /// Ping's send to its receipt of the answer.
+    pub total: Histogram<u64>,
+    /// Ping's send to the pong side's send stamp.
+    pub to_send: Histogram<u64>,
+    /// The pong side's send stamp to ping's receipt.
+    pub from_send: Histogram<u64>,
+}
+
+/// How long one side waits for the other at most (a loaded 2-core machine runs two busy
+/// pollers at a fraction of their speed).
+const GIVE_UP: Duration = Duration::from_secs(300);
+
+/// The ping side: `count` round trips after `warmup`; returns the round-trip histograms.
+pub fn iceoryx2_ping(instance: &str, count: u64, warmup: u64) -> anyhow::Result<RawRoundTrips> {
     let node = node(instance)?;
     let (ping, pong) = ports::<PlantState, ControllerCommand>(&node, PING, PONG)?;
-    let mut h = hist();
-    let deadline = Instant::now() + Duration::from_secs(30);
+    let mut r = RawRoundTrips {
+        total: hist(),
+        to_send: hist(),
+        from_send: hist(),
+    };
+    let deadline = Instant::now() + GIVE_UP;
     let mut k: u64 = 0;
     let mut state = PlantState::default();
     // Wait for the pong side to answer once before measuring.
@@ -92,7 +110,10 @@ pub fn iceoryx2_ping(instance: &str, count: u64, warmup: u64) -> anyhow::Result<
                 if s.answers_period == k {
                     let t1 = monotonic_ns();
                     if k >= warmup {
-                        let _ = h.record((t1 - t0).max(1));
+                        let sent = s.send_monotonic_ns.clamp(t0, t1);
+                        let _ = r.total.record((t1 - t0).max(1));
+                        let _ = r.to_send.record((sent - t0).max(1));
+                        let _ = r.from_send.record((t1 - sent).max(1));
                     }
                     k += 1;
                     break;
@@ -108,19 +129,21 @@ pub fn iceoryx2_ping(instance: &str, count: u64, warmup: u64) -> anyhow::Result<
             "iceoryx2 ping-pong: no answer from the pong process"
         );
     }
-    Ok(h)
+    Ok(r)
 }
 
-/// The pong side: answer `count + warmup` pings, then exit.
+/// The pong side: answer pings until it answered the last one (index `total` − 1; pings
+/// resent after a lost first answer are answered again), then exit.
 pub fn iceoryx2_pong(instance: &str, total: u64) -> anyhow::Result<()> {
     let node = node(instance)?;
     let (pong, ping) = ports::<ControllerCommand, PlantState>(&node, PONG, PING)?;
-    let deadline = Instant::now() + Duration::from_secs(60);
+    let deadline = Instant::now() + GIVE_UP;
     let mut answered = 0;
     while answered < total && Instant::now() < deadline {
         if let Some(s) = ping.receive().map_err(|e| err(&e))? {
             let cmd = ControllerCommand {
                 answers_period: s.period_index,
+                send_monotonic_ns: monotonic_ns(),
                 ..Default::default()
             };
             pong.loan_uninit()
@@ -128,7 +151,7 @@ pub fn iceoryx2_pong(instance: &str, total: u64) -> anyhow::Result<()> {
                 .write_payload(cmd)
                 .send()
                 .map_err(|e| err(&e))?;
-            answered += 1;
+            answered = s.period_index + 1;
         } else {
             std::hint::spin_loop();
         }
@@ -154,7 +177,7 @@ pub fn udp_ping(
     let mut h = hist();
     let mut buf = [0u8; 2048];
     let mut k = 0u64;
-    let deadline = Instant::now() + Duration::from_secs(120);
+    let deadline = Instant::now() + GIVE_UP;
     while k < count + warmup {
         let mut msg = [0u8; STATE_BYTES];
         msg[..8].copy_from_slice(&k.to_le_bytes());
@@ -197,8 +220,8 @@ pub fn udp_ping(
     Ok(h)
 }
 
-/// UDP pong side: echo a command-sized answer to each ping, `total` times (or until nothing
-/// came for 10 s), blocking or busy-polling as the ping side.
+/// UDP pong side: echo a command-sized answer to each ping until the last (index `total` − 1;
+/// or until nothing came for 10 s), blocking or busy-polling as the ping side.
 pub fn udp_pong(socket: &UdpSocket, total: u64, blocking: bool) -> anyhow::Result<()> {
     socket.set_nonblocking(!blocking)?;
     socket.set_read_timeout(Some(Duration::from_secs(10)))?;
@@ -211,7 +234,8 @@ pub fn udp_pong(socket: &UdpSocket, total: u64, blocking: bool) -> anyhow::Resul
             Ok((n, from)) if n >= 8 => {
                 answer[..8].copy_from_slice(&buf[..8]);
                 socket.send_to(&answer, from)?;
-                answered += 1;
+                // Resent pings are answered again; the last index ends the loop.
+                answered = u64::from_le_bytes(answer[..8].try_into().expect("8 bytes")) + 1;
                 last = Instant::now();
             }
             Ok(_) => {}
