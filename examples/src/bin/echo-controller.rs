@@ -19,13 +19,26 @@ struct Args {
     /// Enable the drives.
     #[arg(long)]
     enable: bool,
+    /// Busy-wait this long in each step before answering [µs]: a controller with that
+    /// compute time (benchmarks; tests of a controller that answers late).
+    #[arg(long, default_value_t = 0.0)]
+    busy_us: f64,
 }
 
-struct Echo(DriveCommands);
+struct Echo {
+    cmds: DriveCommands,
+    busy_ns: u64,
+}
 
 impl Controller for Echo {
     fn step(&mut self, _state: &PlantState) -> DriveCommands {
-        self.0
+        if self.busy_ns > 0 {
+            let until = crane_controller_sdk::clock::monotonic_ns() + self.busy_ns;
+            while crane_controller_sdk::clock::monotonic_ns() < until {
+                std::hint::spin_loop();
+            }
+        }
+        self.cmds
     }
 }
 
@@ -40,10 +53,18 @@ fn real_main() -> anyhow::Result<()> {
     } else {
         DriveCommand::disabled()
     };
-    let mut c = Echo(DriveCommands {
-        slewing: cmd,
-        derricking: cmd,
-    });
+    anyhow::ensure!(
+        a.busy_us.is_finite() && (0.0..=1e7).contains(&a.busy_us),
+        "--busy-us {} is invalid: expected a time from 0 to 1e7 µs",
+        a.busy_us
+    );
+    let mut c = Echo {
+        cmds: DriveCommands {
+            slewing: cmd,
+            derricking: cmd,
+        },
+        busy_ns: (a.busy_us * 1000.0).round() as u64,
+    };
     run_and_report(&mut c, &a.common)?;
     Ok(())
 }
