@@ -54,6 +54,10 @@ pub struct Args {
     /// margin must cover the machine's wake-up latency, docs/benchmarks.md).
     #[arg(long, default_value_t = 1000.0)]
     spin_margin_us: f64,
+    /// Lockstep: housekeeping passes inside a wait for the command only after it lasted this
+    /// long [µs] (benchmark before/after; 0 = inside every round trip it falls due in).
+    #[arg(long, hide = true, default_value_t = crane_plant::server::HOUSEKEEPING_IN_WAIT_AFTER_NS / 1000)]
+    housekeeping_in_wait_after_us: u64,
     /// Realtime: ask for SCHED_FIFO at this priority and lock memory (needs privileges).
     #[arg(long)]
     rt_priority: Option<i32>,
@@ -104,6 +108,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     opts.realtime.command_window = a.command_window;
     opts.realtime.missed = a.missed_periods;
     opts.realtime.spin_ns = (a.spin_margin_us * 1000.0).round() as u64;
+    opts.housekeeping_in_wait_after_ns = a.housekeeping_in_wait_after_us.saturating_mul(1000);
     opts.trace = a.out.trace.clone();
     opts.record = a.record.clone();
     opts.trace_every = a.out.trace_every(params.simulation.dt_s)?;

@@ -8,7 +8,8 @@
 //! - **woken late** (the operating system): the wake-up's lateness behind D;
 //! - **waited for the command** (the controller): from the state's publish to the controller's
 //!   send stamp of the command taken on time, or to the end of the wait when none came (the
-//!   command window closed); clamped to the wait;
+//!   command window closed); clamped to the wait, and ending at the window's close at the
+//!   latest (a wait that overslept the close is not the controller's);
 //! - **work too long** (the plant): the rest — control requests, building and publishing the
 //!   state, noticing the command, the steps, housekeeping (and any preemption during them,
 //!   which the loop cannot tell from its own work).
@@ -29,6 +30,8 @@ pub struct PeriodStamps {
     pub published_ns: u64,
     /// The controller's send stamp of the command taken on time, if one came.
     pub command_sent_ns: Option<u64>,
+    /// When the command window closed (deadline + window × period).
+    pub window_close_ns: u64,
     /// When the wait for the command ended (command there, or the window closed).
     pub wait_end_ns: u64,
     /// When the period's work ended (steps and housekeeping done).
@@ -67,7 +70,8 @@ impl PeriodStamps {
         let answered = self
             .command_sent_ns
             .unwrap_or(wait_to)
-            .clamp(wait_from, wait_to);
+            .clamp(wait_from, wait_to)
+            .min(self.window_close_ns.max(wait_from));
         let waiting_ns = (answered - wait_from).min(total - woken_late_ns);
         PeriodShares {
             woken_late_ns,
@@ -122,6 +126,8 @@ mod tests {
             woke_ns: woke,
             published_ns: published,
             command_sent_ns: answer.map(|a| published + a),
+            // A window of 0.95: never reached by the waits of these periods.
+            window_close_ns: D + 95_000,
             wait_end_ns: wait_end,
             end_ns: wait_end + post,
         }
@@ -179,6 +185,16 @@ mod tests {
     }
 
     #[test]
+    fn oversleeping_the_windows_close_is_not_the_controllers() {
+        // No command; the wait should have ended at the close (D + 50 µs) but the event wait
+        // woke 60 µs after it.
+        let mut p = period(100, 900, None, 109_000, 2_000);
+        p.window_close_ns = D + 50_000;
+        assert_eq!(p.shares().waiting_ns, 49_000);
+        assert_eq!(classify_overrun(&p, T), Some(OverrunCause::WorkTooLong));
+    }
+
+    #[test]
     fn send_stamps_outside_the_wait_are_clamped() {
         // A stamp before the publish (a lying clock) counts as no wait; after the wait's end,
         // as the whole wait.
@@ -187,6 +203,9 @@ mod tests {
         assert_eq!(p.shares().waiting_ns, 0);
         p.command_sent_ns = Some(u64::MAX);
         assert_eq!(p.shares().waiting_ns, 50_000);
+        // Not past the window's close either.
+        p.window_close_ns = D + 31_000;
+        assert_eq!(p.shares().waiting_ns, 30_000);
     }
 
     #[test]

@@ -14,6 +14,10 @@ use std::time::Duration;
 /// and answers control requests [ns].
 const HOUSEKEEPING_NS: u64 = 5_000_000;
 
+/// Housekeeping waits until a round trip is this old [ns]: a controller that answers
+/// promptly never waits behind it (the pass due then runs after the period instead).
+pub const HOUSEKEEPING_IN_WAIT_AFTER_NS: u64 = 100_000;
+
 /// A wait longer than this looks at the controller's liveness (listing nodes costs tens of
 /// µs, so a controller answering in time never pays for it) [ns].
 const LIVENESS_AFTER_NS: u64 = 5_000_000;
@@ -62,6 +66,26 @@ pub struct LockstepOptions {
     /// Also trip when a live controller takes longer than this to answer one state [wall
     /// time]; `None` (the default) never does.
     pub stall_timeout: Option<Duration>,
+    /// Housekeeping inside a wait only after it lasted this long [ns]
+    /// ([`HOUSEKEEPING_IN_WAIT_AFTER_NS`]; 0: as soon as due, inside the round trip, as before
+    /// 2026-12-16 — kept for the benchmark's before/after).
+    pub housekeeping_in_wait_after_ns: u64,
+}
+
+/// One housekeeping pass: deliver history to late subscribers, answer control requests, free
+/// a dead successor's port while orphaned. Its duration goes to `round_trip.housekeeping`.
+fn housekeep(l: &mut Link, orphaned: bool, round_trip: &mut RoundTrips) -> Result<(), LoopError> {
+    let start = monotonic_ns();
+    l.ports.refresh_connections();
+    l.serve_control()?;
+    if orphaned {
+        // Free a dead successor's port, so the next one can connect.
+        l.ports.clean_dead_nodes();
+    }
+    let _ = round_trip
+        .housekeeping
+        .record(monotonic_ns().saturating_sub(start).max(1));
+    Ok(())
 }
 
 /// Run until stopped. Before the first command the plant waits indefinitely at period 0.
@@ -101,18 +125,12 @@ pub fn run(l: &mut Link, o: &LockstepOptions, round_trip: &mut RoundTrips) -> Re
                 if l.interrupted() {
                     return Ok(());
                 }
-                if now >= housekeeping_at {
+                let waited = now - published_at;
+                if now >= housekeeping_at && waited >= o.housekeeping_in_wait_after_ns {
                     housekeeping_at = now + HOUSEKEEPING_NS;
-                    l.ports.refresh_connections();
-                    l.serve_control()?;
-                    let _ = round_trip
-                        .housekeeping
-                        .record(monotonic_ns().saturating_sub(now).max(1));
-                    let waited = now - published_at;
-                    if orphan_deadline.is_some() {
-                        // Free a dead successor's port, so the next one can connect.
-                        l.ports.clean_dead_nodes();
-                    } else if l.rt.controller_seen()
+                    housekeep(l, orphan_deadline.is_some(), round_trip)?;
+                    if orphan_deadline.is_none()
+                        && l.rt.controller_seen()
                         && waited > LIVENESS_AFTER_NS
                         && !l.ports.controller_connected()
                     {
@@ -159,6 +177,12 @@ pub fn run(l: &mut Link, o: &LockstepOptions, round_trip: &mut RoundTrips) -> Re
             orphan_deadline = Some(base + period_ns);
         }
         l.close_period(liveness)?;
+        // A pass that fell due during a prompt round trip runs now, between periods.
+        let now = monotonic_ns();
+        if now >= housekeeping_at {
+            housekeeping_at = now + HOUSEKEEPING_NS;
+            housekeep(l, orphan_deadline.is_some(), round_trip)?;
+        }
     }
     Ok(())
 }

@@ -8,7 +8,9 @@ mod realtime;
 mod report;
 
 pub use link::LoopError;
-pub use lockstep::{LockstepOptions, RoundTrips, ROUND_TRIP_WARMUP};
+pub use lockstep::{
+    LockstepOptions, RoundTrips, HOUSEKEEPING_IN_WAIT_AFTER_NS, ROUND_TRIP_WARMUP,
+};
 pub use ports::{PlantPorts, PortsError};
 pub use realtime::{MissedPeriods, RealtimeOptions};
 pub use report::{CountersReport, LatencyReport, PhasesReport, ServeReport};
@@ -70,6 +72,8 @@ pub struct ServeOptions {
     pub record: Option<PathBuf>,
     /// Real-time options.
     pub realtime: RealtimeOptions,
+    /// Lockstep: housekeeping inside a wait only after it lasted this long [ns].
+    pub housekeeping_in_wait_after_ns: u64,
 }
 
 impl ServeOptions {
@@ -88,6 +92,7 @@ impl ServeOptions {
             trace_every: 20,
             record: None,
             realtime: RealtimeOptions::default(),
+            housekeeping_in_wait_after_ns: HOUSEKEEPING_IN_WAIT_AFTER_NS,
         }
     }
 }
@@ -190,6 +195,7 @@ pub fn serve(
             let o = LockstepOptions {
                 wait: opts.wait,
                 stall_timeout: opts.stall_timeout,
+                housekeeping_in_wait_after_ns: opts.housekeeping_in_wait_after_ns,
             };
             (lockstep::run(&mut link, &o, &mut round_trip), None)
         }

@@ -131,6 +131,7 @@ pub fn run(l: &mut Link, wait: WaitKind, o: &RealtimeOptions) -> Result<Realtime
             woke_ns: woke,
             published_ns,
             command_sent_ns,
+            window_close_ns: close,
             wait_end_ns,
             end_ns: monotonic_ns(),
         };

@@ -63,6 +63,8 @@ pub struct Mode {
     pub what: &'static str,
     /// Measure once: percentiles with the keys of [`percentiles`], plus anything else.
     pub measure: fn(&Run<'_>) -> anyhow::Result<Value>,
+    /// Measured without `--modes` (otherwise only when named there).
+    pub default: bool,
 }
 
 /// Every mode, in the order of a repeat (raw iceoryx2 right before the plant).
@@ -72,38 +74,54 @@ pub fn modes(with_controller: bool) -> Vec<Mode> {
             name: "cache_line",
             what: "two threads pinned to two cores ping-ponging one cache line (the floor)",
             measure: |r| cache_line::measure(r.count, WARMUP),
+            default: true,
         },
         Mode {
             name: "iceoryx2_raw",
             what: "bare iceoryx2 publish-subscribe ping-pong, busy-poll",
             measure: iceoryx2_raw,
+            default: true,
         },
         Mode {
             name: "plant_spin",
             what: "plant (lockstep) and echo-controller, both busy-poll",
-            measure: |r| plant(r, "spin", &ControllerCmd::Echo(&[])),
+            measure: |r| plant(r, "spin", &[], &ControllerCmd::Echo(&[])),
+            default: true,
+        },
+        Mode {
+            name: "plant_spin_hk_in_wait",
+            what: "plant_spin with housekeeping inside the round trips it falls due in (before 2026-12-16)",
+            measure: |r| {
+                let old = ["--housekeeping-in-wait-after-us", "0"];
+                plant(r, "spin", &old, &ControllerCmd::Echo(&[]))
+            },
+            default: false,
         },
         Mode {
             name: "plant_event",
             what: "plant (lockstep) and echo-controller, both sleep on iceoryx2 events",
-            measure: |r| plant(r, "event", &ControllerCmd::Echo(&[])),
+            measure: |r| plant(r, "event", &[], &ControllerCmd::Echo(&[])),
+            default: true,
         },
         Mode {
             name: "udp",
             what: "UDP over loopback, blocking receives",
             measure: |r| udp(r, true),
+            default: true,
         },
         Mode {
             name: "udp_spin",
             what: "UDP over loopback, non-blocking busy-poll",
             measure: |r| udp(r, false),
+            default: true,
         },
     ];
     if with_controller {
         m.push(Mode {
             name: "controller",
             what: "plant (lockstep, spin) and the --controller command",
-            measure: |r| plant(r, "spin", &ControllerCmd::User(r.controller)),
+            measure: |r| plant(r, "spin", &[], &ControllerCmd::User(r.controller)),
+            default: true,
         });
     }
     m
@@ -112,6 +130,7 @@ pub fn modes(with_controller: bool) -> Vec<Mode> {
 /// Ratios reported: (numerator mode, denominator mode).
 const RATIOS: &[(&str, &str)] = &[
     ("plant_spin", "iceoryx2_raw"),
+    ("plant_spin_hk_in_wait", "iceoryx2_raw"),
     ("iceoryx2_raw", "cache_line"),
     ("plant_spin", "cache_line"),
     ("udp", "plant_spin"),
@@ -125,24 +144,20 @@ const GOALS: &[(&str, f64)] = &[("p50_ns", 1.1), ("p99_ns", 1.3), ("p999_ns", 2.
 
 const KEYS: &[&str] = &["p50_ns", "p90_ns", "p99_ns", "p999_ns", "max_ns"];
 
-fn plant(r: &Run<'_>, wait: &str, controller: &ControllerCmd<'_>) -> anyhow::Result<Value> {
+fn plant(
+    r: &Run<'_>,
+    wait: &str,
+    extra: &[&str],
+    controller: &ControllerCmd<'_>,
+) -> anyhow::Result<Value> {
     let params = PlantParams::default();
     let duration = format!(
         "{}",
         (r.count + WARMUP) as f64 * params.simulation.control_period_s
     );
-    let rep = serve_with(
-        &r.tag,
-        &[
-            "--clock",
-            "lockstep",
-            "--wait",
-            wait,
-            "--duration",
-            &duration,
-        ],
-        controller,
-    )?;
+    let mut args = vec!["--clock", "lockstep", "--wait", wait, "--duration", &duration];
+    args.extend(extra);
+    let rep = serve_with(&r.tag, &args, controller)?;
     let mut v = rep["round_trip_ns"].clone();
     v["phases"] = rep["round_trip_phases"].clone();
     v["plant_cpu_s"] = rep["cpu_s"].clone();
@@ -227,7 +242,9 @@ pub fn bench(a: &LatencyArgs) -> anyhow::Result<Value> {
             all.iter().map(|x| x.name).collect::<Vec<_>>().join(", ")
         );
     }
-    if !a.modes.is_empty() {
+    if a.modes.is_empty() {
+        all.retain(|m| m.default);
+    } else {
         // --controller always measures its own mode.
         all.retain(|m| m.name == "controller" || a.modes.iter().any(|x| x == m.name));
     }
