@@ -70,7 +70,9 @@ fn bench_latency_runs_with_repeats_and_writes_its_json() {
     cmd.arg("bench")
         .arg("--json")
         .arg(&json)
-        .args(["latency", "--repeat", "2", "--count", "300", "--modes", modes])
+        .args([
+            "latency", "--repeat", "2", "--count", "300", "--modes", modes,
+        ])
         .arg("--controller")
         .arg(&echo)
         .args(["--instance", "{instance}"]);
@@ -89,7 +91,10 @@ fn bench_latency_runs_with_repeats_and_writes_its_json() {
         assert_eq!(l["repeats"][1][mode]["count"], 300, "{mode}");
     }
     let phases = &l["repeats"][0]["plant_spin"]["phases"];
-    assert!(phases["to_controller_send_ns"]["p50_ns"].as_u64().is_some(), "{phases}");
+    assert!(
+        phases["to_controller_send_ns"]["p50_ns"].as_u64().is_some(),
+        "{phases}"
+    );
     let ratio = &l["ratios"]["plant_spin/iceoryx2_raw"]["p50"];
     assert_eq!(ratio["each"].as_array().map(Vec::len), Some(2), "{ratio}");
     assert!(ratio["median"].as_f64().is_some(), "{ratio}");

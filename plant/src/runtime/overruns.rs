@@ -135,9 +135,15 @@ mod tests {
 
     #[test]
     fn a_period_that_ends_by_the_next_deadline_is_no_overrun() {
-        assert_eq!(classify_overrun(&period(0, 1_000, Some(2_000), 2_500, 3_000), T), None);
+        assert_eq!(
+            classify_overrun(&period(0, 1_000, Some(2_000), 2_500, 3_000), T),
+            None
+        );
         // Exactly at the next deadline is still in time.
-        assert_eq!(classify_overrun(&period(40_000, 10_000, None, 10_000, 40_000), T), None);
+        assert_eq!(
+            classify_overrun(&period(40_000, 10_000, None, 10_000, 40_000), T),
+            None
+        );
     }
 
     #[test]
@@ -170,10 +176,16 @@ mod tests {
     fn waiting_out_the_window_is_the_controllers() {
         // No command: the plant waited 95 µs (window 0.95) and then needed 6 µs of work.
         let p = period(200, 800, None, 95_000, 6_000);
-        assert_eq!(classify_overrun(&p, T), Some(OverrunCause::WaitedForCommand));
+        assert_eq!(
+            classify_overrun(&p, T),
+            Some(OverrunCause::WaitedForCommand)
+        );
         // A command sent at the end of that window: the same.
         let p = period(200, 800, Some(94_900), 95_000, 6_000);
-        assert_eq!(classify_overrun(&p, T), Some(OverrunCause::WaitedForCommand));
+        assert_eq!(
+            classify_overrun(&p, T),
+            Some(OverrunCause::WaitedForCommand)
+        );
     }
 
     #[test]
@@ -221,7 +233,11 @@ mod tests {
         }
         assert_eq!(c.deadline_overruns, 4);
         assert_eq!(
-            (c.overruns_woken_late, c.overruns_work_too_long, c.overruns_waited_for_command),
+            (
+                c.overruns_woken_late,
+                c.overruns_work_too_long,
+                c.overruns_waited_for_command
+            ),
             (1, 2, 1)
         );
     }

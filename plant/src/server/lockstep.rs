@@ -92,7 +92,11 @@ fn housekeep(l: &mut Link, orphaned: bool, round_trip: &mut RoundTrips) -> Resul
 /// When the controller is lost, the drives trip and the plant, orphaned, runs on at
 /// real-time pace (one period per control period of wall time) until a controller answers
 /// again; then lockstep resumes. `round_trip` gets publish → command receipt and its phases.
-pub fn run(l: &mut Link, o: &LockstepOptions, round_trip: &mut RoundTrips) -> Result<(), LoopError> {
+pub fn run(
+    l: &mut Link,
+    o: &LockstepOptions,
+    round_trip: &mut RoundTrips,
+) -> Result<(), LoopError> {
     let period_ns = (l.rt.plant().params().simulation.control_period_s * 1e9).round() as u64;
     let stall_ns = o.stall_timeout.map(crate::rt::ns);
     let mut orphan_deadline: Option<u64> = None;

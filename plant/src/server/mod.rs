@@ -8,9 +8,7 @@ mod realtime;
 mod report;
 
 pub use link::LoopError;
-pub use lockstep::{
-    LockstepOptions, RoundTrips, HOUSEKEEPING_IN_WAIT_AFTER_NS, ROUND_TRIP_WARMUP,
-};
+pub use lockstep::{LockstepOptions, RoundTrips, HOUSEKEEPING_IN_WAIT_AFTER_NS, ROUND_TRIP_WARMUP};
 pub use ports::{PlantPorts, PortsError};
 pub use realtime::{MissedPeriods, RealtimeOptions};
 pub use report::{CountersReport, LatencyReport, PhasesReport, ServeReport};

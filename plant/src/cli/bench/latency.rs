@@ -155,7 +155,14 @@ fn plant(
         "{}",
         (r.count + WARMUP) as f64 * params.simulation.control_period_s
     );
-    let mut args = vec!["--clock", "lockstep", "--wait", wait, "--duration", &duration];
+    let mut args = vec![
+        "--clock",
+        "lockstep",
+        "--wait",
+        wait,
+        "--duration",
+        &duration,
+    ];
     args.extend(extra);
     let rep = serve_with(&r.tag, &args, controller)?;
     let mut v = rep["round_trip_ns"].clone();
