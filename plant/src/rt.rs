@@ -88,9 +88,18 @@ pub fn pin_thread_to_cpu(cpu: usize) -> bool {
     }
 }
 
-/// CPU time (user + system) used so far [s]: by this process (`children` false) or by its
-/// children that were waited for (`children` true).
-pub fn cpu_time_s(children: bool) -> f64 {
+/// What a process (or its waited-for children) used so far.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Usage {
+    /// CPU time, user + system [s].
+    pub cpu_s: f64,
+    /// Involuntary context switches: how often the scheduler preempted it.
+    pub preemptions: u64,
+}
+
+/// [`Usage`] of this process (`children` false) or of its children that were waited for
+/// (`children` true); NaN / 0 if getrusage fails.
+pub fn usage(children: bool) -> Usage {
     let who = if children {
         libc::RUSAGE_CHILDREN
     } else {
@@ -103,10 +112,16 @@ pub fn cpu_time_s(children: bool) -> f64 {
         (libc::getrusage(who, &mut ru), ru)
     };
     if rc != 0 {
-        return f64::NAN;
+        return Usage {
+            cpu_s: f64::NAN,
+            preemptions: 0,
+        };
     }
     let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
-    s(ru.ru_utime) + s(ru.ru_stime)
+    Usage {
+        cpu_s: s(ru.ru_utime) + s(ru.ru_stime),
+        preemptions: ru.ru_nivcsw.max(0) as u64,
+    }
 }
 
 /// A `Duration` in nanoseconds, saturating.

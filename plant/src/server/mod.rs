@@ -186,7 +186,7 @@ pub fn serve(
     let mut link = Link::new(rt, ports, stop);
     on_ready();
     let start = Instant::now();
-    let cpu_at_start = crate::rt::cpu_time_s(false);
+    let usage_at_start = crate::rt::usage(false);
     let mut round_trip = RoundTrips::new();
     let (outcome, stats) = match opts.clock {
         ClockKind::Lockstep => {
@@ -203,7 +203,7 @@ pub fn serve(
         },
     };
     let wall_s = start.elapsed().as_secs_f64();
-    let cpu_s = crate::rt::cpu_time_s(false) - cpu_at_start;
+    let usage = crate::rt::usage(false);
     let stopped_by = match outcome {
         Ok(()) => None,
         Err(LoopError::Ports(e)) => return Err(e.into()),
@@ -232,7 +232,8 @@ pub fn serve(
             from_controller_send_ns: LatencyReport::from_histogram(&round_trip.from_send),
             housekeeping_ns: LatencyReport::from_histogram(&round_trip.housekeeping),
         }),
-        cpu_s,
+        cpu_s: usage.cpu_s - usage_at_start.cpu_s,
+        preemptions: usage.preemptions.saturating_sub(usage_at_start.preemptions),
         trace_rows: finished.trace.map(|t| (t.rows, t.dropped)),
         stopped_by: stopped_by.as_ref().map(ToString::to_string),
     };

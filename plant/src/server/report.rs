@@ -27,6 +27,10 @@ pub struct ServeReport {
     /// CPU time (user + system) the plant process used during the run [s]; compare with
     /// `wall_s` (1 core fully busy = `wall_s`).
     pub cpu_s: f64,
+    /// Involuntary context switches of the plant process during the run: how often the
+    /// scheduler preempted it (a preemption during the period's work counts as
+    /// `overruns_work_too_long`: compare).
+    pub preemptions: u64,
     /// Trace rows written and dropped.
     pub trace_rows: Option<(u64, u64)>,
     /// Why the run stopped before its end, if it did (a write error, divergence).

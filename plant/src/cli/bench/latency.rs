@@ -169,6 +169,7 @@ fn plant(
     v["phases"] = rep["round_trip_phases"].clone();
     v["plant_cpu_s"] = rep["cpu_s"].clone();
     v["plant_wall_s"] = rep["wall_s"].clone();
+    v["plant_preemptions"] = rep["preemptions"].clone();
     Ok(v)
 }
 

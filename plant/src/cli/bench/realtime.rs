@@ -46,9 +46,9 @@ pub fn bench(a: &RealtimeArgs) -> anyhow::Result<Value> {
     if let Some(m) = &margin {
         args.extend(["--spin-margin-us", m.as_str()]);
     }
-    let children_before = crane_plant::rt::cpu_time_s(true);
+    let children_before = crane_plant::rt::usage(true).cpu_s;
     let r = serve_with("realtime", &args, &ControllerCmd::Echo(&[]))?;
-    let children_cpu_s = crane_plant::rt::cpu_time_s(true) - children_before;
+    let children_cpu_s = crane_plant::rt::usage(true).cpu_s - children_before;
     let c = &r["counters"];
     let steps = r["steps"].as_u64().unwrap_or(0);
     let periods = (steps / 2).max(1);
@@ -73,13 +73,14 @@ pub fn bench(a: &RealtimeArgs) -> anyhow::Result<Value> {
         "jitter_max_ns": r["wakeup_latency_ns"]["max_ns"],
         "plant_cpu_s": plant_cpu_s,
         "plant_cpu_fraction": plant_cpu_s / wall_s,
+        "plant_preemptions": r["preemptions"],
         "plant_and_controller_cpu_s": children_cpu_s,
         "rt_priority": a.rt_priority,
         "spin_margin_us": a.spin_margin_us,
         "wait": a.wait,
     });
     println!(
-        "realtime: {} periods, {overruns} overruns ({:.3} %: {} woken late, {} work too long, {} waited for the command), {} skipped; wake-up p50 {} ns p99 {} ns p99.9 {} ns; plant CPU {:.1} s of {:.1} s wall ({:.0} %), plant + controller {:.1} s",
+        "realtime: {} periods, {overruns} overruns ({:.3} %: {} woken late, {} work too long, {} waited for the command), {} skipped; wake-up p50 {} ns p99 {} ns p99.9 {} ns; plant CPU {:.1} s of {:.1} s wall ({:.0} %, preempted {} times), plant + controller {:.1} s",
         periods,
         100.0 * overruns as f64 / periods as f64,
         c["overruns_woken_late"],
@@ -92,6 +93,7 @@ pub fn bench(a: &RealtimeArgs) -> anyhow::Result<Value> {
         plant_cpu_s,
         wall_s,
         100.0 * plant_cpu_s / wall_s,
+        r["preemptions"],
         children_cpu_s,
     );
     Ok(v)
