@@ -14,12 +14,49 @@ use std::time::Duration;
 /// and answers control requests [ns].
 const HOUSEKEEPING_NS: u64 = 5_000_000;
 
+/// Housekeeping waits until a round trip is this old [ns]: a controller that answers
+/// promptly never waits behind it (the pass due then runs after the period instead).
+pub const HOUSEKEEPING_IN_WAIT_AFTER_NS: u64 = 100_000;
+
 /// A wait longer than this looks at the controller's liveness (listing nodes costs tens of
 /// µs, so a controller answering in time never pays for it) [ns].
 const LIVENESS_AFTER_NS: u64 = 5_000_000;
 
 /// Round trips of the first periods (connection set-up, cold caches) are not recorded.
 pub const ROUND_TRIP_WARMUP: u64 = 1000;
+
+/// What the lockstep loop measures of its round trips [ns, CLOCK_MONOTONIC].
+pub struct RoundTrips {
+    /// Publish of a state to receipt of its command.
+    pub total: Histogram<u64>,
+    /// Publish to the controller's send stamp of the command (transport out, the
+    /// controller's receive, step and bookkeeping).
+    pub to_send: Histogram<u64>,
+    /// The controller's send stamp to the plant's receipt (transport back, the plant's
+    /// polling).
+    pub from_send: Histogram<u64>,
+    /// Duration of each housekeeping pass while waiting (connections, control requests).
+    pub housekeeping: Histogram<u64>,
+}
+
+impl RoundTrips {
+    /// Empty histograms (1 ns to 60 s, 3 significant digits).
+    pub fn new() -> Self {
+        let h = || Histogram::new_with_bounds(1, 60_000_000_000, 3).expect("valid bounds");
+        Self {
+            total: h(),
+            to_send: h(),
+            from_send: h(),
+            housekeeping: h(),
+        }
+    }
+}
+
+impl Default for RoundTrips {
+    fn default() -> Self {
+        Self::new()
+    }
+}
 
 /// Options of the lockstep loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,16 +66,36 @@ pub struct LockstepOptions {
     /// Also trip when a live controller takes longer than this to answer one state [wall
     /// time]; `None` (the default) never does.
     pub stall_timeout: Option<Duration>,
+    /// Housekeeping inside a wait only after it lasted this long [ns]
+    /// ([`HOUSEKEEPING_IN_WAIT_AFTER_NS`]; 0: as soon as due, inside the round trip, as before
+    /// 2026-12-16 — kept for the benchmark's before/after).
+    pub housekeeping_in_wait_after_ns: u64,
+}
+
+/// One housekeeping pass: deliver history to late subscribers, answer control requests, free
+/// a dead successor's port while orphaned. Its duration goes to `round_trip.housekeeping`.
+fn housekeep(l: &mut Link, orphaned: bool, round_trip: &mut RoundTrips) -> Result<(), LoopError> {
+    let start = monotonic_ns();
+    l.ports.refresh_connections();
+    l.serve_control()?;
+    if orphaned {
+        // Free a dead successor's port, so the next one can connect.
+        l.ports.clean_dead_nodes();
+    }
+    let _ = round_trip
+        .housekeeping
+        .record(monotonic_ns().saturating_sub(start).max(1));
+    Ok(())
 }
 
 /// Run until stopped. Before the first command the plant waits indefinitely at period 0.
 /// When the controller is lost, the drives trip and the plant, orphaned, runs on at
 /// real-time pace (one period per control period of wall time) until a controller answers
-/// again; then lockstep resumes. `round_trip` gets publish → command receipt [ns].
+/// again; then lockstep resumes. `round_trip` gets publish → command receipt and its phases.
 pub fn run(
     l: &mut Link,
     o: &LockstepOptions,
-    round_trip: &mut Histogram<u64>,
+    round_trip: &mut RoundTrips,
 ) -> Result<(), LoopError> {
     let period_ns = (l.rt.plant().params().simulation.control_period_s * 1e9).round() as u64;
     let stall_ns = o.stall_timeout.map(crate::rt::ns);
@@ -57,9 +114,11 @@ pub fn run(
         let published_at = state.publish_monotonic_ns;
         let mut liveness = Liveness::Alive;
         let mut spins: u32 = 0;
+        let mut sent_ns = 0;
         loop {
             let polled = l.receive()?;
             if polled == Some(Offer::OnTime) {
+                sent_ns = l.last_send_ns();
                 break;
             }
             // The checks below run on empty polls and on stale ones alike, so that a controller
@@ -70,15 +129,12 @@ pub fn run(
                 if l.interrupted() {
                     return Ok(());
                 }
-                if now >= housekeeping_at {
+                let waited = now - published_at;
+                if now >= housekeeping_at && waited >= o.housekeeping_in_wait_after_ns {
                     housekeeping_at = now + HOUSEKEEPING_NS;
-                    l.ports.refresh_connections();
-                    l.serve_control()?;
-                    let waited = now - published_at;
-                    if orphan_deadline.is_some() {
-                        // Free a dead successor's port, so the next one can connect.
-                        l.ports.clean_dead_nodes();
-                    } else if l.rt.controller_seen()
+                    housekeep(l, orphan_deadline.is_some(), round_trip)?;
+                    if orphan_deadline.is_none()
+                        && l.rt.controller_seen()
                         && waited > LIVENESS_AFTER_NS
                         && !l.ports.controller_connected()
                     {
@@ -107,7 +163,14 @@ pub fn run(
         let now = monotonic_ns();
         if l.rt.has_on_time() {
             if state.period_index >= ROUND_TRIP_WARMUP {
-                let _ = round_trip.record(now.saturating_sub(published_at).max(1));
+                let _ = round_trip
+                    .total
+                    .record(now.saturating_sub(published_at).max(1));
+                // A send stamp outside [publish, receipt] (another clock, a lying client) is
+                // clamped into it.
+                let sent = sent_ns.clamp(published_at, now.max(published_at));
+                let _ = round_trip.to_send.record((sent - published_at).max(1));
+                let _ = round_trip.from_send.record(now.saturating_sub(sent).max(1));
             }
             orphan_deadline = None;
         } else {
@@ -118,6 +181,12 @@ pub fn run(
             orphan_deadline = Some(base + period_ns);
         }
         l.close_period(liveness)?;
+        // A pass that fell due during a prompt round trip runs now, between periods.
+        let now = monotonic_ns();
+        if now >= housekeeping_at {
+            housekeeping_at = now + HOUSEKEEPING_NS;
+            housekeep(l, orphan_deadline.is_some(), round_trip)?;
+        }
     }
     Ok(())
 }
