@@ -65,6 +65,8 @@ pub struct PlantConnection {
     info: PlantInfo,
     wait: WaitMode,
     state: Subscriber<Ipc, PlantState, ()>,
+    state_service:
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, PlantState, ()>,
     state_event: Listener<Ipc>,
     command: Option<(Publisher<Ipc, ControllerCommand, ()>, Notifier<Ipc>)>,
     // Declared last: ports are dropped before the node.
@@ -349,6 +351,7 @@ impl PlantConnection {
             info,
             wait,
             state,
+            state_service,
             state_event,
             command,
             node,
@@ -449,6 +452,13 @@ impl PlantConnection {
                 .map_err(|e| transport("notifying the command event", boxed(e)))?;
         }
         Ok(())
+    }
+
+    /// Whether the plant is still there: its state publisher's node is alive (dead nodes are
+    /// cleaned up first). Lists nodes: call it every few ms at most, not per sample.
+    pub fn plant_alive(&self) -> bool {
+        clean_dead_nodes(self.node.config());
+        self.state_service.dynamic_config().number_of_publishers() > 0
     }
 
     /// The iceoryx2 node (for advanced use).

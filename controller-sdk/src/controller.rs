@@ -4,6 +4,7 @@
 use crate::clock::monotonic_ns;
 use crate::connection::{ConnectOptions, PlantConnection};
 use crate::error::{ReceiveError, RunError};
+use crate::transport::ControllerTransport;
 use crate::wire::{ControllerCommand, DriveCommand, PlantInfo, PlantState};
 use hdrhistogram::Histogram;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -156,9 +157,9 @@ pub fn run<C: Controller>(controller: &mut C, opts: &RunOptions) -> Result<RunSu
     run_on(&conn, controller, opts)
 }
 
-/// Run `controller` on an existing connection.
-pub fn run_on<C: Controller>(
-    conn: &PlantConnection,
+/// Run `controller` on an existing connection, local or remote.
+pub fn run_on<C: Controller, T: ControllerTransport + ?Sized>(
+    conn: &T,
     controller: &mut C,
     opts: &RunOptions,
 ) -> Result<RunSummary, RunError> {

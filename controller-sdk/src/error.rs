@@ -6,7 +6,7 @@ use crate::isolation::InstanceCheckError;
 use crate::wire::LocationError;
 use std::time::Duration;
 
-/// An iceoryx2 error kept as the source of ours.
+/// An iceoryx2 (or, remote, Zenoh) error kept as the source of ours.
 pub type TransportError = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 /// Why [`crate::PlantConnection::connect`] failed.
@@ -100,6 +100,36 @@ pub enum ConnectError {
         #[source]
         source: TransportError,
     },
+    /// Remote: no `crane-plant bridge` of the instance answered through the endpoint.
+    #[error("no crane-plant bridge of instance {instance:?} answered through {endpoint} within {waited:?} (start `crane-plant bridge --instance {instance}` on the plant's machine, and check the endpoint)")]
+    BridgeNotFound {
+        /// Instance name.
+        instance: String,
+        /// The Zenoh endpoint connected to.
+        endpoint: String,
+        /// How long we asked.
+        waited: Duration,
+    },
+    /// Remote: the bridge refused this controller for another reason than a controller
+    /// already holding the instance (that is [`ConnectError::AlreadyControlled`]).
+    #[error("the bridge of instance {instance:?} refused this controller: {reason}")]
+    Refused {
+        /// Instance name.
+        instance: String,
+        /// The bridge's reason.
+        reason: String,
+    },
+    /// Remote: a Zenoh failure (opening the session, declaring a key).
+    #[error("Zenoh failure on instance {instance:?} while {what}")]
+    Network {
+        /// Instance name.
+        instance: String,
+        /// What was being done.
+        what: &'static str,
+        /// Zenoh's error.
+        #[source]
+        source: TransportError,
+    },
 }
 
 /// Why receiving a state failed.
@@ -124,6 +154,35 @@ pub enum ReceiveError {
         #[source]
         source: TransportError,
     },
+    /// Remote: the bridge sent bytes that are not a state.
+    #[error("the bridge of instance {instance:?} sent an invalid state")]
+    InvalidPayload {
+        /// Instance name.
+        instance: String,
+        /// What is wrong with it.
+        #[source]
+        source: crate::wire::bytes::PayloadError,
+    },
+    /// Remote: the bridge released this controller (it fell silent, or the plant went away):
+    /// its commands no longer reach the plant.
+    #[error("the bridge of instance {instance:?} released this controller: {reason}")]
+    Released {
+        /// Instance name.
+        instance: String,
+        /// The bridge's reason.
+        reason: String,
+    },
+    /// Remote: a Zenoh failure.
+    #[error("Zenoh failure on instance {instance:?} while {what}")]
+    Network {
+        /// Instance name.
+        instance: String,
+        /// What was being done.
+        what: &'static str,
+        /// Zenoh's error.
+        #[source]
+        source: TransportError,
+    },
 }
 
 /// Why sending a command failed.
@@ -143,6 +202,17 @@ pub enum SendError {
         /// What was being done.
         what: &'static str,
         /// iceoryx2's error.
+        #[source]
+        source: TransportError,
+    },
+    /// Remote: a Zenoh failure.
+    #[error("Zenoh failure on instance {instance:?} while {what}")]
+    Network {
+        /// Instance name.
+        instance: String,
+        /// What was being done.
+        what: &'static str,
+        /// Zenoh's error.
         #[source]
         source: TransportError,
     },

@@ -157,6 +157,24 @@ impl PlantControl {
         r: &ControlRequest,
         timeout: Duration,
     ) -> Result<ControlResponse, ControlError> {
+        let resp = self.exchange(r, timeout)?;
+        if resp.status != control_status::ACCEPTED {
+            return Err(ControlError::Refused {
+                instance: self.instance.clone(),
+                status: resp.status,
+                reason: reason(resp.status),
+            });
+        }
+        Ok(resp)
+    }
+
+    /// Send a request and return the plant's answer whatever its status (what
+    /// `crane-plant bridge` forwards to remote clients).
+    pub fn exchange(
+        &self,
+        r: &ControlRequest,
+        timeout: Duration,
+    ) -> Result<ControlResponse, ControlError> {
         let transport = |what, source| ControlError::Transport {
             instance: self.instance.clone(),
             what,
@@ -172,15 +190,7 @@ impl PlantControl {
                 .receive()
                 .map_err(|e| transport("receiving the answer", Box::new(e)))?
             {
-                let resp = *resp;
-                if resp.status != control_status::ACCEPTED {
-                    return Err(ControlError::Refused {
-                        instance: self.instance.clone(),
-                        status: resp.status,
-                        reason: reason(resp.status),
-                    });
-                }
-                return Ok(resp);
+                return Ok(*resp);
             }
             if start.elapsed() > timeout {
                 return Err(ControlError::NoAnswer {

@@ -81,7 +81,11 @@ pub mod event_wait;
 pub mod fault_injection;
 pub mod isolation;
 pub mod prelude;
+#[cfg(feature = "zenoh")]
+pub mod remote;
+pub mod transport;
 pub mod wire;
 
 pub use connection::PlantConnection;
 pub use controller::Controller;
+pub use transport::ControllerTransport;

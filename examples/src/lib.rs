@@ -34,6 +34,14 @@ pub struct CommonArgs {
     /// Print the run summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Run against a plant on another machine, through its `crane-plant bridge` at this Zenoh
+    /// endpoint (e.g. tcp/192.0.2.10:7447; docs/scale-out.md). Needs a build with the `zenoh`
+    /// feature.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub remote: Option<String>,
+    /// Zenoh configuration file for --remote (JSON5; the endpoint is laid over it).
+    #[arg(long, value_name = "FILE", requires = "remote")]
+    pub zenoh_config: Option<std::path::PathBuf>,
 }
 
 impl CommonArgs {
@@ -56,8 +64,13 @@ pub fn run_and_report<C: Controller>(
     args: &CommonArgs,
 ) -> anyhow::Result<RunSummary> {
     let opts = args.run_options();
-    let conn = PlantConnection::connect(&opts.instance, &opts.connect)?;
-    let result = crane_controller_sdk::controller::run_on(&conn, controller, &opts);
+    let result = match &args.remote {
+        None => {
+            let conn = PlantConnection::connect(&opts.instance, &opts.connect)?;
+            crane_controller_sdk::controller::run_on(&conn, controller, &opts)
+        }
+        Some(endpoint) => run_remote(controller, args, &opts, endpoint)?,
+    };
     let summary = match result {
         Ok(s) => s,
         Err(RunError::Receive(ReceiveError::PlantGone { waited, .. })) => {
@@ -81,6 +94,37 @@ pub fn run_and_report<C: Controller>(
         eprintln!("{:?}: {}", summary.reason, summary.timing_line());
     }
     Ok(summary)
+}
+
+/// Connect through a bridge and run.
+#[cfg(feature = "zenoh")]
+fn run_remote<C: Controller>(
+    controller: &mut C,
+    args: &CommonArgs,
+    opts: &RunOptions,
+    endpoint: &str,
+) -> anyhow::Result<Result<RunSummary, RunError>> {
+    use crane_controller_sdk::remote::{RemoteConnection, RemoteOptions};
+    let mut remote = RemoteOptions::new(endpoint);
+    remote.connect_timeout = opts.connect.connect_timeout;
+    remote.zenoh_config = args.zenoh_config.clone();
+    let conn = RemoteConnection::connect(&opts.instance, &remote)?;
+    Ok(crane_controller_sdk::controller::run_on(
+        &conn, controller, opts,
+    ))
+}
+
+/// Without the `zenoh` feature, `--remote` is an error that says how to get it.
+#[cfg(not(feature = "zenoh"))]
+fn run_remote<C: Controller>(
+    _controller: &mut C,
+    _args: &CommonArgs,
+    _opts: &RunOptions,
+    endpoint: &str,
+) -> anyhow::Result<Result<RunSummary, RunError>> {
+    anyhow::bail!(
+        "--remote {endpoint}: this controller was built without remote connections; rebuild it with `cargo build --release -p crane-examples --features zenoh`"
+    )
 }
 
 /// Run a controller and, with `--json`, print `summary(controller)` (its own figures) instead

@@ -27,6 +27,8 @@
 //! ```
 #![warn(missing_docs)]
 
+#[cfg(feature = "zenoh")]
+pub mod bridge;
 pub mod config;
 pub mod model;
 pub mod offline;

@@ -91,6 +91,19 @@ impl Instance {
         self.spawn("plant", cmd)
     }
 
+    /// Start `crane-plant bridge --instance NAME --listen ENDPOINT ARGS...` (a crane-plant
+    /// built with the `zenoh` feature).
+    pub fn spawn_bridge(&mut self, listen: &str, args: &[&str]) -> usize {
+        let mut cmd = Command::new(bin("crane-plant"));
+        cmd.arg("bridge")
+            .arg("--instance")
+            .arg(&self.name)
+            .arg("--listen")
+            .arg(listen)
+            .args(args);
+        self.spawn("bridge", cmd)
+    }
+
     /// Start an example controller binary with `--instance NAME ARGS...`.
     pub fn spawn_controller(&mut self, binary: &str, args: &[&str]) -> usize {
         let mut cmd = Command::new(bin(binary));
@@ -280,6 +293,27 @@ pub fn wait_for_state(
         std::thread::sleep(Duration::from_micros(200));
     }
     None
+}
+
+/// A Zenoh TCP endpoint on loopback with a port that was free a moment ago.
+pub fn loopback_endpoint() -> String {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("a free loopback port")
+        .port();
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// The counters a bridge printed at exit (`{"bridge_counters": {...}}` on stdout).
+pub fn bridge_counters(o: &Output) -> serde_json::Value {
+    let out = stdout(o);
+    let line = out
+        .lines()
+        .rev()
+        .find(|l| l.starts_with("{\"bridge_counters\""))
+        .unwrap_or_else(|| panic!("no counters in the bridge's output:\n{out}\n{}", stderr(o)));
+    serde_json::from_str::<serde_json::Value>(line).expect("counters are JSON")["bridge_counters"]
+        .clone()
 }
 
 /// stdout of an output as text.

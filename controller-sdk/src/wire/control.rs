@@ -2,6 +2,7 @@
 //! faults, now or at a simulated time.
 
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes};
 
 /// Values of [`ControlRequest::kind`].
 pub mod control_kind {
@@ -82,7 +83,7 @@ pub mod control_status {
 }
 
 /// A control request.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.ControlRequest.v1")]
 pub struct ControlRequest {
@@ -102,7 +103,7 @@ pub struct ControlRequest {
 }
 
 /// The plant's answer.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.ControlResponse.v1")]
 pub struct ControlResponse {

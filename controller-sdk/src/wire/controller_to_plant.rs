@@ -1,6 +1,7 @@
 //! Controller → plant: the voltage command answering one control period.
 
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes};
 
 /// Bits of [`DriveCommand::flags`].
 pub mod drive_flags {
@@ -12,7 +13,7 @@ pub mod drive_flags {
 }
 
 /// Stator voltage reference of one drive.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.DriveCommand.v1")]
 pub struct DriveCommand {
@@ -57,7 +58,7 @@ impl DriveCommand {
 }
 
 /// The command of one control period for both drives.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.ControllerCommand.v1")]
 pub struct ControllerCommand {

@@ -2,6 +2,7 @@
 //! protocol version and how an instance name maps to an isolated iceoryx2 configuration.
 //! `docs/protocol.md` documents the same contract byte by byte for other languages.
 
+pub mod bytes;
 pub mod control;
 pub mod controller_to_plant;
 pub mod location;

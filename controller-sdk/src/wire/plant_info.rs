@@ -1,9 +1,10 @@
 //! Plant information: what a model-based controller needs, readable at connect time.
 
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes};
 
 /// One drive's parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.DriveInfo.v1")]
 pub struct DriveInfo {
@@ -43,7 +44,7 @@ pub struct DriveInfo {
 }
 
 /// The crane's parameters (see docs/model.md for meaning and sources).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.CraneInfo.v1")]
 pub struct CraneInfo {
@@ -80,7 +81,7 @@ pub struct CraneInfo {
 }
 
 /// Everything a controller may want to know about the plant it is connected to.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.PlantInfo.v1")]
 pub struct PlantInfo {

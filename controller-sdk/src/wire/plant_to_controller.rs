@@ -4,6 +4,7 @@
 //! padding (explicit `_reserved` fields instead). Units are in the field names.
 
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes};
 
 /// Inverter status values of [`DriveState::status`].
 pub mod status {
@@ -45,7 +46,7 @@ pub mod plant_flags {
 }
 
 /// One drive: what a drive controller measures, then the simulation truth.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.DriveState.v1")]
 pub struct DriveState {
@@ -96,7 +97,7 @@ pub struct DriveState {
 }
 
 /// The crane: all six coordinates, their rates and the derived loads (simulation truth).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.CraneState.v1")]
 pub struct CraneState {
@@ -137,7 +138,9 @@ pub struct CraneState {
 }
 
 /// Counters of the plant's command handling and timing, since the plant started.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable,
+)]
 #[repr(C)]
 #[type_name("crane_hil.TimingCounters.v1")]
 pub struct TimingCounters {
@@ -170,7 +173,7 @@ pub struct TimingCounters {
 }
 
 /// The state of control period k, published at its start (before the command for k applies).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.PlantState.v1")]
 pub struct PlantState {

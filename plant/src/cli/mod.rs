@@ -1,6 +1,7 @@
 //! Command-line interface: one file per subcommand.
 
 mod bench;
+mod bridge;
 mod demo;
 mod fault;
 mod monitor;
@@ -44,6 +45,8 @@ enum Command {
     Params(params::Args),
     /// Serve the plant to an external controller over iceoryx2 (HIL).
     Serve(serve::Args),
+    /// Mirror an instance on Zenoh for a controller on another machine (feature `zenoh`).
+    Bridge(bridge::Args),
     /// Benchmarks: plant step, closed-loop latency with baselines, real-time pacing.
     Bench(bench::Args),
     /// Identify T-circuit parameters of an induction motor from catalog data.
@@ -70,6 +73,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::MotorFit(a) => motor_fit::run(a),
         Command::Serve(a) => serve::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Bridge(a) => bridge::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Replay(a) => replay::run(a),
         Command::Monitor(a) => monitor::run(a),

@@ -1,0 +1,266 @@
+//! The single-controller rule across the network: the first remote controller whose claim
+//! the bridge accepts holds the instance's command port until its liveliness token goes (or,
+//! with a silence timeout, it stops answering); any other controller is refused meanwhile, as
+//! a second local controller is. A local controller already holding the instance refuses
+//! every remote one.
+
+use super::counters::{bump, Counters};
+use crane_controller_sdk::connection::{ConnectOptions, PlantConnection, Role};
+use crane_controller_sdk::error::ConnectError;
+use crane_controller_sdk::remote::keys::{self, refusal};
+use crane_controller_sdk::wire::bytes::{as_bytes, command_from_bytes};
+use crane_controller_sdk::wire::plant_to_controller::plant_flags;
+use crane_controller_sdk::wire::PlantState;
+use std::collections::HashSet;
+use std::path::Path;
+use std::time::{Duration, Instant};
+use zenoh::query::Query;
+use zenoh::sample::{Sample, SampleKind};
+use zenoh::{Session, Wait};
+
+/// How long a claimant's liveliness token may take to show up at the bridge.
+const TOKEN_WAIT: Duration = Duration::from_millis(500);
+
+/// Rejections printed one by one before they are only counted.
+const PRINTED_REJECTIONS: u64 = 10;
+
+/// The controller holding the instance.
+struct Holder {
+    id: String,
+    // The instance's command publisher, on the claimant's behalf: dropping it is what tells
+    // the plant that its controller is gone.
+    port: PlantConnection,
+    owed_since: Option<Instant>,
+}
+
+/// Claims on one instance.
+pub(super) struct Claims {
+    instance: String,
+    silence: Option<Duration>,
+    alive: HashSet<String>,
+    holder: Option<Holder>,
+    rejected: u64,
+}
+
+impl Claims {
+    pub fn new(instance: &str, silence: Option<Duration>) -> Self {
+        Self {
+            instance: instance.to_string(),
+            silence,
+            alive: HashSet::new(),
+            holder: None,
+            rejected: 0,
+        }
+    }
+
+    /// Answer a connect query; returns whether the claim is (now) held by the asker.
+    pub fn on_connect(
+        &mut self,
+        q: &Query,
+        observer: Option<&PlantConnection>,
+        root: Option<&Path>,
+        session: &Session,
+        counters: &Counters,
+    ) -> bool {
+        let inst = self.instance.clone();
+        let id = q
+            .payload()
+            .map(|p| String::from_utf8_lossy(&p.to_bytes()).into_owned())
+            .unwrap_or_default();
+        let answer = self.decide(&id, observer, root, session);
+        let sent = match &answer {
+            Ok(info) => q.reply(keys::connect(&inst), info.clone()).wait(),
+            Err(text) => q.reply_err(text.clone()).wait(),
+        };
+        match (&answer, sent) {
+            (Ok(_), Ok(())) => {
+                bump(&counters.connects_accepted);
+                true
+            }
+            (Ok(_), Err(_)) => {
+                // The claimant cannot have heard the acceptance: do not hold the port for it.
+                self.release(session, "the acceptance could not be sent", counters);
+                false
+            }
+            (Err(text), _) => {
+                bump(&counters.connects_refused);
+                eprintln!("bridge: refused a controller claim: {text}");
+                false
+            }
+        }
+    }
+
+    fn decide(
+        &mut self,
+        id: &str,
+        observer: Option<&PlantConnection>,
+        root: Option<&Path>,
+        session: &Session,
+    ) -> Result<Vec<u8>, String> {
+        let inst = &self.instance.clone();
+        if !keys::valid_id(id) {
+            return Err(format!(
+                "{}: the connect query must carry the controller's id (1 to 64 of [0-9A-Za-z_-]), got {id:?}",
+                refusal::INVALID
+            ));
+        }
+        let Some(observer) = observer else {
+            return Err(format!(
+                "{}: no plant runs on instance {inst:?} (the bridge waits for it)",
+                refusal::PLANT_NOT_RUNNING
+            ));
+        };
+        let info = as_bytes(observer.info()).to_vec();
+        match &self.holder {
+            Some(h) if h.id == id => return Ok(info),
+            Some(h) => {
+                return Err(format!(
+                    "{}: remote controller {} (through this bridge)",
+                    refusal::ALREADY_CONTROLLED,
+                    h.id
+                ))
+            }
+            None => {}
+        }
+        if !self.token_alive(id, session) {
+            return Err(format!(
+                "{}: controller {id} holds no liveliness token {} (connect with the SDK's RemoteConnection)",
+                refusal::INVALID,
+                keys::controller_token(inst, id)
+            ));
+        }
+        let opts = ConnectOptions {
+            role: Role::Controller,
+            connect_timeout: Duration::from_secs(1),
+            root_path: root.map(Path::to_path_buf),
+        };
+        match PlantConnection::connect(inst, &opts) {
+            Ok(port) => {
+                eprintln!("bridge: controller {id} holds instance {inst:?}");
+                self.holder = Some(Holder {
+                    id: id.to_string(),
+                    port,
+                    owed_since: None,
+                });
+                Ok(info)
+            }
+            Err(ConnectError::AlreadyControlled { holders, .. }) => Err(format!(
+                "{}: a local controller on the plant's machine ({holders})",
+                refusal::ALREADY_CONTROLLED
+            )),
+            Err(ConnectError::PlantNotRunning { .. }) => Err(format!(
+                "{}: no plant runs on instance {inst:?}",
+                refusal::PLANT_NOT_RUNNING
+            )),
+            Err(e) => Err(format!("error: {e}")),
+        }
+    }
+
+    fn token_alive(&mut self, id: &str, session: &Session) -> bool {
+        if self.alive.contains(id) {
+            return true;
+        }
+        let key = keys::controller_token(&self.instance, id);
+        let Ok(replies) = session.liveliness().get(key).timeout(TOKEN_WAIT).wait() else {
+            return false;
+        };
+        let found = std::iter::from_fn(|| replies.recv().ok()).any(|r| r.result().is_ok());
+        if found {
+            self.alive.insert(id.to_string());
+        }
+        found
+    }
+
+    /// A liveliness token came or went.
+    pub fn on_token(&mut self, sample: &Sample, session: &Session, counters: &Counters) {
+        let id = keys::last_chunk(sample.key_expr().as_str()).to_string();
+        match sample.kind() {
+            SampleKind::Put => {
+                self.alive.insert(id);
+            }
+            SampleKind::Delete => {
+                self.alive.remove(&id);
+                if self.holder.as_ref().is_some_and(|h| h.id == id) {
+                    let reason = format!("controller {id}: its liveliness token disappeared (the process ended, or the link was lost for longer than the Zenoh lease)");
+                    self.release(session, &reason, counters);
+                }
+            }
+        }
+    }
+
+    /// A command sample: validated, then passed on only if it is the holder's.
+    pub fn forward(
+        &mut self,
+        sample: &Sample,
+        attached: bool,
+        counters: &Counters,
+        session: &Session,
+    ) {
+        let id = keys::last_chunk(sample.key_expr().as_str());
+        let cmd = match command_from_bytes(&sample.payload().to_bytes()) {
+            Ok(c) => c,
+            Err(e) => {
+                bump(&counters.commands_rejected);
+                self.rejected += 1;
+                if self.rejected <= PRINTED_REJECTIONS {
+                    eprintln!("bridge: rejected a command from {id}: {e}");
+                }
+                return;
+            }
+        };
+        let Some(h) = self.holder.as_mut().filter(|h| h.id == id && attached) else {
+            bump(&counters.commands_dropped);
+            return;
+        };
+        match h.port.send(&cmd) {
+            Ok(()) => {
+                h.owed_since = None;
+                bump(&counters.commands_forwarded);
+            }
+            Err(e) => {
+                bump(&counters.commands_dropped);
+                self.release(
+                    session,
+                    &format!("sending to the plant failed: {e}"),
+                    counters,
+                );
+            }
+        }
+    }
+
+    /// A state went out: the holder owes its answer (unless the plant is paused or ending).
+    pub fn state_forwarded(&mut self, state: &PlantState) {
+        if let Some(h) = &mut self.holder {
+            if state.plant_flags & (plant_flags::PAUSED | plant_flags::FINAL) == 0 {
+                h.owed_since.get_or_insert_with(Instant::now);
+            }
+        }
+    }
+
+    /// Why the holder must be released for silence, if it must.
+    pub fn silent(&self) -> Option<String> {
+        let (h, limit) = (self.holder.as_ref()?, self.silence?);
+        let owed = h.owed_since?.elapsed();
+        (owed > limit).then(|| {
+            format!(
+                "controller {}: no command for {} ms while a state waited for its answer (silence timeout {} ms)",
+                h.id,
+                owed.as_millis(),
+                limit.as_millis()
+            )
+        })
+    }
+
+    /// End the holder's claim: its command port closes, it is told why (if it still listens).
+    pub fn release(&mut self, session: &Session, reason: &str, counters: &Counters) {
+        let Some(h) = self.holder.take() else {
+            return;
+        };
+        drop(h.port);
+        bump(&counters.releases);
+        eprintln!("bridge: released controller {}: {reason}", h.id);
+        let _ = session
+            .put(keys::released(&self.instance, &h.id), reason.to_string())
+            .wait();
+    }
+}
