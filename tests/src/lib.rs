@@ -2,6 +2,7 @@
 //! own iceoryx2 instance (prefix + root path), children reaped and shared memory removed.
 
 use crane_controller_sdk::fault_injection::PlantControl;
+pub mod netns;
 pub mod other_user;
 
 use crane_controller_sdk::prelude::*;

@@ -13,9 +13,10 @@ use crane_controller_sdk::wire::control::{control_kind, control_status};
 use crane_controller_sdk::wire::plant_to_controller::{fault, status};
 use crane_controller_sdk::wire::{ControlRequest, ControlResponse};
 use crane_controller_sdk::ControllerTransport;
+use crane_hil_tests::netns::VethPair;
 use crane_hil_tests::{
-    assert_identical_traces, bridge_counters, loopback_endpoint, read_json, simulate_reference,
-    stderr, stdout, wait_for_state, Instance,
+    assert_identical_traces, bin, bridge_counters, loopback_endpoint, read_json,
+    simulate_reference, stderr, stdout, wait_for_state, Instance,
 };
 use std::time::Duration;
 use zenoh::Wait;
@@ -35,7 +36,7 @@ fn running(s: &PlantState) -> bool {
     s.slewing.status == status::RUNNING && s.derricking.status == status::RUNNING
 }
 
-fn remote<'a>(endpoint: &'a str) -> [&'a str; 4] {
+fn remote(endpoint: &str) -> [&str; 4] {
     ["--remote", endpoint, "--connect-timeout-ms", REMOTE_WAIT_MS]
 }
 
@@ -348,4 +349,89 @@ fn the_bridge_restarts_under_a_live_plant_and_reattaches_to_a_restarted_plant() 
     let bc = bridge_counters(&b);
     assert_eq!(bc["plant_attaches"], 2, "{bc}");
     assert_eq!(bc["connects_accepted"], 2, "{bc}");
+}
+
+#[test]
+fn a_controller_in_its_own_network_namespace_runs_lockstep_bit_for_bit_over_a_veth_pair() {
+    // The bridge in one namespace, the controller in another, joined only by a veth pair; the
+    // plant in the test's namespace (shared memory does not care about network namespaces).
+    let net = match VethPair::create("r") {
+        Ok(n) => n,
+        Err(why) => {
+            eprintln!("SKIPPED: network namespace test: {why}");
+            return;
+        }
+    };
+    let mut inst = Instance::new("remote-netns");
+    let (sim_trace, sim_report) = simulate_reference(&inst, 0.3);
+    let (hil_trace, hil_report) = (inst.path("hil.csv"), inst.path("hil.json"));
+    let plant = inst.spawn_plant(&[
+        "--duration",
+        "0.3",
+        "--trace-rate",
+        "20000",
+        "--trace",
+        hil_trace.to_str().unwrap(),
+        "--report-json",
+        hil_report.to_str().unwrap(),
+    ]);
+    let ep = format!("tcp/{}:7447", net.addr_a);
+    let mut cmd = VethPair::command_in(&net.a, &bin("crane-plant"));
+    cmd.args([
+        "bridge",
+        "--instance",
+        &inst.name,
+        "--listen",
+        &ep,
+        "--once",
+    ]);
+    let bridge = inst.spawn("bridge", cmd);
+    let mut cmd = VethPair::command_in(&net.b, &bin("dol-controller"));
+    cmd.args(["--instance", &inst.name]).args(remote(&ep));
+    let ctrl = inst.spawn("dol-controller", cmd);
+    let c = inst.wait(ctrl, LONG);
+    assert!(c.status.success(), "controller: {}", stderr(&c));
+    let p = inst.wait(plant, LONG);
+    assert!(p.status.success(), "plant: {}", stderr(&p));
+    let b = inst.wait(bridge, LONG);
+    assert!(b.status.success(), "bridge: {}", stderr(&b));
+    assert_identical_traces(&sim_trace, &hil_trace);
+    let (rs, rh) = (read_json(&sim_report), read_json(&hil_report));
+    assert_eq!(rs["characteristics"], rh["characteristics"]);
+    assert_eq!(rh["counters"]["commands_on_time"], 3000);
+    assert_eq!(bridge_counters(&b)["commands_forwarded"], 3000);
+    drop(inst);
+    drop(net);
+}
+
+#[test]
+fn the_python_remote_client_runs_a_lockstep_plant_through_the_bridge() {
+    let has_zenoh = std::process::Command::new("python3")
+        .args(["-c", "import zenoh"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has_zenoh {
+        eprintln!(
+            "SKIPPED: python3 with eclipse-zenoh is not installed (pip install eclipse-zenoh)"
+        );
+        return;
+    }
+    let mut inst = Instance::new("remote-python");
+    let ep = loopback_endpoint();
+    let plant = inst.spawn_plant(&["--duration", "0.05"]);
+    let bridge = inst.spawn_bridge(&ep, &["--once"]);
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/python/remote.py");
+    let mut cmd = std::process::Command::new("python3");
+    cmd.arg(script)
+        .args(["--instance", &inst.name, "--enable", "--u-alpha", "10"])
+        .args(remote(&ep));
+    let py = inst.spawn("remote.py", cmd);
+    let c = inst.wait(py, LONG);
+    assert!(c.status.success(), "remote.py: {}", stderr(&c));
+    assert!(stdout(&c).contains("\"periods\": 500"), "{}", stdout(&c));
+    let p = inst.wait(plant, LONG);
+    assert!(p.status.success(), "plant: {}", stderr(&p));
+    assert!(stdout(&p).contains("500 on time"), "plant: {}", stdout(&p));
+    let b = inst.wait(bridge, LONG);
+    assert_eq!(bridge_counters(&b)["commands_forwarded"], 500);
 }

@@ -1,6 +1,8 @@
 //! `crane-plant bench`: step cost, closed-loop latency against its baselines, real-time pacing.
 
 mod pingpong;
+#[cfg(feature = "zenoh")]
+mod zenoh;
 
 use crane_plant::model::{Plant, PlantParams};
 use crane_plant::offline::{simulate, GridSource, OfflineOptions};
@@ -59,6 +61,12 @@ enum What {
         #[arg(long)]
         total: u64,
     },
+    /// (internal) the pong side of the Zenoh baseline (feature `zenoh`).
+    #[command(hide = true)]
+    PongZenoh {
+        #[arg(long)]
+        endpoint: String,
+    },
     /// (internal) the pong side of the UDP baseline.
     #[command(hide = true)]
     PongUdp {
@@ -85,6 +93,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             let socket = std::net::UdpSocket::bind(("127.0.0.1", port))?;
             return pingpong::udp_pong(&socket, total, blocking);
         }
+        #[cfg(feature = "zenoh")]
+        What::PongZenoh { endpoint } => return zenoh::pong(&endpoint),
+        #[cfg(not(feature = "zenoh"))]
+        What::PongZenoh { .. } => anyhow::bail!("built without the zenoh feature"),
         What::Step { steps } => {
             out.insert("step".into(), bench_step(steps)?);
         }
@@ -325,6 +337,11 @@ fn bench_latency(count: u64) -> anyhow::Result<Value> {
         let h = pingpong::udp_ping(&socket, &peer, count, WARMUP, blocking)?;
         let _ = finish(pong, "UDP pong", Duration::from_secs(10));
         modes.insert(mode.into(), percentiles(&h));
+    }
+    // Remote controllers over Zenoh: `zenoh` (through the bridge) and `zenoh_raw`.
+    #[cfg(feature = "zenoh")]
+    if let Value::Object(m) = zenoh::latency(count)? {
+        modes.extend(m);
     }
 
     println!("latency: round trip, {count} samples each (after {WARMUP} warm-up), state {} B out, command {} B back", std::mem::size_of::<crane_controller_sdk::wire::PlantState>(), std::mem::size_of::<crane_controller_sdk::wire::ControllerCommand>());
