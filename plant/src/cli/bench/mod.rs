@@ -96,7 +96,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         #[cfg(feature = "zenoh")]
         What::PongZenoh { endpoint } => return zenoh::pong(&endpoint),
         #[cfg(not(feature = "zenoh"))]
-        What::PongZenoh { .. } => anyhow::bail!("built without the zenoh feature"),
+        What::PongZenoh { endpoint } => {
+            anyhow::bail!(
+                "pong-zenoh {endpoint}: this crane-plant was built without the zenoh feature"
+            )
+        }
         What::Step { steps } => {
             out.insert("step".into(), bench_step(steps)?);
         }
