@@ -39,6 +39,14 @@ pub struct CommonArgs {
     /// the plant (`scenarios/controller-crash-trips.toml`).
     #[arg(long, value_name = "S")]
     pub crash_at: Option<f64>,
+    /// Run against a plant on another machine, through its `crane-plant bridge` at this Zenoh
+    /// endpoint (e.g. tcp/192.0.2.10:7447; docs/scale-out.md). Needs a build with the `zenoh`
+    /// feature.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub remote: Option<String>,
+    /// Zenoh configuration file for --remote (JSON5; the endpoint is laid over it).
+    #[arg(long, value_name = "FILE", requires = "remote")]
+    pub zenoh_config: Option<std::path::PathBuf>,
 }
 
 /// A controller that aborts the process at a simulated time (`--crash-at`).
@@ -88,16 +96,15 @@ pub fn run_and_report<C: Controller>(
     args: &CommonArgs,
 ) -> anyhow::Result<RunSummary> {
     let opts = args.run_options();
-    let conn = PlantConnection::connect(&opts.instance, &opts.connect)?;
     let result = match args.crash_at {
         Some(at_s) => {
             let mut crashing = CrashAt {
                 inner: controller,
                 at_s,
             };
-            crane_controller_sdk::controller::run_on(&conn, &mut crashing, &opts)
+            run_local_or_remote(&mut crashing, args, &opts)?
         }
-        None => crane_controller_sdk::controller::run_on(&conn, controller, &opts),
+        None => run_local_or_remote(controller, args, &opts)?,
     };
     let summary = match result {
         Ok(s) => s,
@@ -122,6 +129,54 @@ pub fn run_and_report<C: Controller>(
         eprintln!("{:?}: {}", summary.reason, summary.timing_line());
     }
     Ok(summary)
+}
+
+/// Run on the local instance, or through a bridge with `--remote`.
+fn run_local_or_remote<C: Controller>(
+    controller: &mut C,
+    args: &CommonArgs,
+    opts: &RunOptions,
+) -> anyhow::Result<Result<RunSummary, RunError>> {
+    match &args.remote {
+        None => {
+            let conn = PlantConnection::connect(&opts.instance, &opts.connect)?;
+            Ok(crane_controller_sdk::controller::run_on(
+                &conn, controller, opts,
+            ))
+        }
+        Some(endpoint) => run_remote(controller, args, opts, endpoint),
+    }
+}
+
+/// Connect through a bridge and run.
+#[cfg(feature = "zenoh")]
+fn run_remote<C: Controller>(
+    controller: &mut C,
+    args: &CommonArgs,
+    opts: &RunOptions,
+    endpoint: &str,
+) -> anyhow::Result<Result<RunSummary, RunError>> {
+    use crane_controller_sdk::remote::{RemoteConnection, RemoteOptions};
+    let mut remote = RemoteOptions::new(endpoint);
+    remote.connect_timeout = opts.connect.connect_timeout;
+    remote.zenoh_config = args.zenoh_config.clone();
+    let conn = RemoteConnection::connect(&opts.instance, &remote)?;
+    Ok(crane_controller_sdk::controller::run_on(
+        &conn, controller, opts,
+    ))
+}
+
+/// Without the `zenoh` feature, `--remote` is an error that says how to get it.
+#[cfg(not(feature = "zenoh"))]
+fn run_remote<C: Controller>(
+    _controller: &mut C,
+    _args: &CommonArgs,
+    _opts: &RunOptions,
+    endpoint: &str,
+) -> anyhow::Result<Result<RunSummary, RunError>> {
+    anyhow::bail!(
+        "--remote {endpoint}: this controller was built without remote connections; rebuild it with `cargo build --release -p crane-examples --features zenoh`"
+    )
 }
 
 /// Run a controller and, with `--json`, print `summary(controller)` (its own figures) instead

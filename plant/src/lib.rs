@@ -29,6 +29,8 @@
 //! ```
 #![warn(missing_docs)]
 
+#[cfg(feature = "zenoh")]
+pub mod bridge;
 pub mod check;
 pub mod config;
 pub mod model;

@@ -1,6 +1,7 @@
 //! Controller → plant: the voltage command answering one control period.
 
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes};
 
 /// Bits of [`DriveCommand::flags`].
 pub mod drive_flags {
@@ -30,7 +31,7 @@ pub mod command_mode {
 
 /// Stator voltage reference of one drive. Only the fields of the selected [`command_mode`] are
 /// read; the others should be 0.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.DriveCommand.v2")]
 pub struct DriveCommand {
@@ -116,7 +117,7 @@ impl DriveCommand {
 }
 
 /// The command of one control period for both drives.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.ControllerCommand.v2")]
 pub struct ControllerCommand {

@@ -1,6 +1,7 @@
 //! Plant information: what a model-based controller needs, readable at connect time.
 
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes};
 
 /// Values of [`DriveInfo::inverter_model`].
 pub mod inverter_model {
@@ -12,7 +13,7 @@ pub mod inverter_model {
 
 /// One drive's parameters. A value of 0 for an optional element (chopper, capacitance,
 /// delays, dead time) means the element is absent from the model.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.DriveInfo.v2")]
 pub struct DriveInfo {
@@ -82,7 +83,7 @@ pub struct DriveInfo {
 }
 
 /// The crane's parameters (see docs/model.md for meaning and sources).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.CraneInfo.v1")]
 pub struct CraneInfo {
@@ -119,7 +120,7 @@ pub struct CraneInfo {
 }
 
 /// Everything a controller may want to know about the plant it is connected to.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.PlantInfo.v2")]
 pub struct PlantInfo {

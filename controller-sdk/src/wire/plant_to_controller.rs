@@ -4,6 +4,7 @@
 //! padding (explicit `_reserved` fields instead). Units are in the field names.
 
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes};
 
 /// Inverter status values of [`DriveState::status`].
 pub mod status {
@@ -65,7 +66,7 @@ pub mod plant_flags {
 }
 
 /// One drive: what a drive controller measures, then the simulation truth.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.DriveState.v2")]
 pub struct DriveState {
@@ -131,7 +132,7 @@ pub struct DriveState {
 }
 
 /// The crane: all six coordinates, their rates and the derived loads (simulation truth).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.CraneState.v1")]
 pub struct CraneState {
@@ -172,7 +173,9 @@ pub struct CraneState {
 }
 
 /// Counters of the plant's command handling and timing, since the plant started.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable,
+)]
 #[repr(C)]
 #[type_name("crane_hil.TimingCounters.v2")]
 pub struct TimingCounters {
@@ -218,7 +221,7 @@ pub struct TimingCounters {
 }
 
 /// The state of control period k, published at its start (before the command for k applies).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, FromBytes, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("crane_hil.PlantState.v2")]
 pub struct PlantState {

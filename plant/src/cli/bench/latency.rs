@@ -12,7 +12,7 @@ use std::process::Command;
 use std::time::Duration;
 
 /// Round trips before measuring, in every mode (connection set-up, cold caches).
-const WARMUP: u64 = 1000;
+pub(super) const WARMUP: u64 = 1000;
 
 /// Arguments of `bench latency`.
 #[derive(Debug, Clone, clap::Args)]
@@ -116,6 +116,21 @@ pub fn modes(with_controller: bool) -> Vec<Mode> {
             default: true,
         },
     ];
+    #[cfg(feature = "zenoh")]
+    m.extend([
+        Mode {
+            name: "zenoh",
+            what: "plant (lockstep), bridge and echo-controller --remote over loopback TCP",
+            measure: |r| super::zenoh::through_bridge(r.count),
+            default: true,
+        },
+        Mode {
+            name: "zenoh_raw",
+            what: "bare Zenoh ping-pong, same payloads and QoS as the bridge",
+            measure: |r| super::zenoh::raw_ping(r.count),
+            default: true,
+        },
+    ]);
     if with_controller {
         m.push(Mode {
             name: "controller",
@@ -136,6 +151,8 @@ const RATIOS: &[(&str, &str)] = &[
     ("udp", "plant_spin"),
     ("udp_spin", "plant_spin"),
     ("controller", "plant_spin"),
+    ("zenoh", "zenoh_raw"),
+    ("zenoh", "plant_spin"),
 ];
 
 /// Goals on plant_spin / iceoryx2_raw, judged on the medians over repeats: (percentile key,

@@ -7,6 +7,8 @@ mod cache_line;
 mod latency;
 mod pingpong;
 mod realtime;
+#[cfg(feature = "zenoh")]
+mod zenoh;
 
 use crane_plant::model::{Plant, PlantParams};
 use crane_plant::offline::{simulate, GridSource, OfflineOptions};
@@ -55,6 +57,12 @@ enum What {
         #[arg(long)]
         total: u64,
     },
+    /// (internal) the pong side of the Zenoh baseline (feature `zenoh`).
+    #[command(hide = true)]
+    PongZenoh {
+        #[arg(long)]
+        endpoint: String,
+    },
     /// (internal) the pong side of the UDP baseline.
     #[command(hide = true)]
     PongUdp {
@@ -78,6 +86,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         } => {
             let socket = std::net::UdpSocket::bind(("127.0.0.1", port))?;
             return pingpong::udp_pong(&socket, total, blocking);
+        }
+        #[cfg(feature = "zenoh")]
+        What::PongZenoh { endpoint } => return zenoh::pong(&endpoint),
+        #[cfg(not(feature = "zenoh"))]
+        What::PongZenoh { endpoint } => {
+            anyhow::bail!(
+                "pong-zenoh {endpoint}: this crane-plant was built without the zenoh feature"
+            )
         }
         What::Step { steps } => {
             out.insert("step".into(), bench_step(steps)?);
