@@ -28,9 +28,36 @@ pub trait Controller {
     /// The commands answering `state`.
     fn step(&mut self, state: &PlantState) -> DriveCommands;
 
+    /// What the runner sends for `state`: the commands of [`Controller::step`], or `None` to
+    /// send nothing this period (the plant then counts the period as missing and keeps the
+    /// last reference). Overridden by [`crate::answer_drops::DropAnswers`].
+    fn answer(&mut self, state: &PlantState) -> Option<DriveCommands> {
+        Some(self.step(state))
+    }
+
     /// Whether the run is complete (checked after each step).
     fn finished(&self, _state: &PlantState) -> bool {
         false
+    }
+}
+
+/// A borrowed controller is a controller (so wrappers such as
+/// [`crate::answer_drops::DropAnswers`] can take one by reference).
+impl<C: Controller + ?Sized> Controller for &mut C {
+    fn init(&mut self, info: &PlantInfo) {
+        (**self).init(info);
+    }
+
+    fn step(&mut self, state: &PlantState) -> DriveCommands {
+        (**self).step(state)
+    }
+
+    fn answer(&mut self, state: &PlantState) -> Option<DriveCommands> {
+        (**self).answer(state)
+    }
+
+    fn finished(&self, state: &PlantState) -> bool {
+        (**self).finished(state)
     }
 }
 
@@ -98,6 +125,8 @@ pub struct RunSummary {
     pub periods: u64,
     /// Periods skipped (gaps in the period index of received states).
     pub missed_periods: u64,
+    /// States not answered because [`Controller::answer`] returned `None`.
+    pub unanswered: u64,
     /// Last state received.
     pub last_state: Option<PlantState>,
     /// Time from the plant's publish stamp to our command being ready to send [ns].
@@ -168,6 +197,7 @@ pub fn run_on<C: Controller>(
         reason: StopReason::Interrupted,
         periods: 0,
         missed_periods: 0,
+        unanswered: 0,
         last_state: None,
         response_ns: histogram(),
         compute_ns: histogram(),
@@ -207,14 +237,19 @@ pub fn run_on<C: Controller>(
         let stopping = stop.load(Ordering::SeqCst) || limit;
         let t0 = monotonic_ns();
         let cmds = if stopping && opts.disable_on_stop {
-            DriveCommands::default()
+            Some(DriveCommands::default())
         } else {
-            controller.step(&state)
+            controller.answer(&state)
         };
         let t1 = monotonic_ns();
-        let mut cmd = command_for(&state, cmds);
-        cmd.send_monotonic_ns = t1;
-        conn.send(&cmd)?;
+        match cmds {
+            Some(cmds) => {
+                let mut cmd = command_for(&state, cmds);
+                cmd.send_monotonic_ns = t1;
+                conn.send(&cmd)?;
+            }
+            None => s.unanswered += 1,
+        }
         let _ = s.compute_ns.record((t1 - t0).max(1));
         let _ = s
             .response_ns

@@ -16,17 +16,18 @@
 //!
 //! ```no_run
 //! use crane_controller_sdk::prelude::*;
-//! use crane_controller_sdk::blocks::grid::{grid_voltage, phase_amplitude};
+//! use crane_controller_sdk::blocks::grid::{grid_command, phase_amplitude};
 //!
 //! struct DirectOnLine;
 //!
 //! impl Controller for DirectOnLine {
 //!     fn step(&mut self, state: &PlantState) -> DriveCommands {
 //!         let omega = 2.0 * std::f64::consts::PI * 50.0;
-//!         let [ua, ub] = grid_voltage(state.sim_time_s, phase_amplitude(380.0), omega, 1.0);
+//!         // The grid as a rotating phasor: the plant rotates it inside the period.
+//!         let u = grid_command(state.sim_time_s, phase_amplitude(380.0), omega, 1.0);
 //!         DriveCommands {
-//!             slewing: DriveCommand::enabled(ua, ub),
-//!             derricking: DriveCommand::enabled(ua, ub),
+//!             slewing: u,
+//!             derricking: u,
 //!         }
 //!     }
 //! }
@@ -72,6 +73,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod answer_drops;
 pub mod blocks;
 pub mod clock;
 pub mod connection;

@@ -6,6 +6,7 @@ pub mod motion;
 pub mod stats;
 pub mod vf;
 
+use crane_controller_sdk::answer_drops::DropAnswers;
 use crane_controller_sdk::prelude::*;
 use std::time::Duration;
 
@@ -34,6 +35,14 @@ pub struct CommonArgs {
     /// Print the run summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Drop this fraction (0..1) of the answers at random, as a loaded machine would miss
+    /// them: the controller still steps every period, the plant sees no command (tests of the
+    /// plant's behaviour under missing commands).
+    #[arg(long, default_value_t = 0.0)]
+    pub drop_answers: f64,
+    /// Seed of the random answer drops (the same seed drops the same periods).
+    #[arg(long, default_value_t = 1)]
+    pub drop_seed: u64,
 }
 
 impl CommonArgs {
@@ -56,8 +65,9 @@ pub fn run_and_report<C: Controller>(
     args: &CommonArgs,
 ) -> anyhow::Result<RunSummary> {
     let opts = args.run_options();
+    let mut dropping = DropAnswers::new(controller, args.drop_answers, args.drop_seed)?;
     let conn = PlantConnection::connect(&opts.instance, &opts.connect)?;
-    let result = crane_controller_sdk::controller::run_on(&conn, controller, &opts);
+    let result = crane_controller_sdk::controller::run_on(&conn, &mut dropping, &opts);
     let summary = match result {
         Ok(s) => s,
         Err(RunError::Receive(ReceiveError::PlantGone { waited, .. })) => {
@@ -69,9 +79,10 @@ pub fn run_and_report<C: Controller>(
     if args.json {
         let st = summary.last_state.unwrap_or_default();
         println!(
-            "{{\"periods\":{},\"missed_periods\":{},\"last_period\":{},\"sim_time_s\":{},\"response_p50_ns\":{},\"response_p99_ns\":{}}}",
+            "{{\"periods\":{},\"missed_periods\":{},\"unanswered\":{},\"last_period\":{},\"sim_time_s\":{},\"response_p50_ns\":{},\"response_p99_ns\":{}}}",
             summary.periods,
             summary.missed_periods,
+            summary.unanswered,
             st.period_index,
             st.sim_time_s,
             summary.response_ns.value_at_quantile(0.5),

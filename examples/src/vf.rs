@@ -1,10 +1,24 @@
 //! Scalar V/f control of one drive: a frequency ramp, a voltage proportional to frequency with
-//! low-speed boost, and slip compensation from the encoder speed.
+//! low-speed boost, and slip compensation from the encoder speed. The voltage goes to the
+//! plant either as an αβ vector held for the period or as a rotating phasor the inverter
+//! keeps rotating (also through missed periods).
 
 use crane_controller_sdk::blocks::pi::Pi;
 use crane_controller_sdk::blocks::ramp::Ramp;
 use crane_controller_sdk::wire::{DriveCommand, DriveInfo, DriveState};
 use std::f64::consts::{PI, TAU};
+
+/// How the V/f voltage is sent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum VfCommandMode {
+    /// The αβ vector at the period start, held by the inverter (it stops rotating while
+    /// answers are missing).
+    #[default]
+    AlphaBeta,
+    /// Amplitude, angle at the period start and electrical speed: the inverter rotates it
+    /// continuously and keeps rotating it while answers are missing.
+    RotatingPhasor,
+}
 
 /// Settings of one V/f drive.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,6 +35,8 @@ pub struct VfSettings {
     pub rated_frequency_hz: f64,
     /// Largest slip compensation [Hz] (0 disables it).
     pub max_slip_hz: f64,
+    /// How the voltage is sent.
+    pub mode: VfCommandMode,
 }
 
 impl Default for VfSettings {
@@ -32,6 +48,7 @@ impl Default for VfSettings {
             rated_voltage_v: 380.0 * (2.0f64 / 3.0).sqrt(),
             rated_frequency_hz: 50.0,
             max_slip_hz: 5.0,
+            mode: VfCommandMode::AlphaBeta,
         }
     }
 }
@@ -45,6 +62,8 @@ pub struct VfDrive {
     frequency: Ramp,
     slip: Pi,
     angle: f64,
+    /// Period index and frequency [Hz] of the last command.
+    last: Option<(u64, f64)>,
 }
 
 impl VfDrive {
@@ -60,6 +79,7 @@ impl VfDrive {
             frequency: Ramp::new(rate, 0.0),
             slip,
             angle: 0.0,
+            last: None,
         }
     }
 
@@ -68,23 +88,40 @@ impl VfDrive {
         self.frequency.value()
     }
 
-    /// The command of one control period.
-    pub fn step(&mut self, d: &DriveState) -> DriveCommand {
+    /// The command answering control period `period` (its state `d`). Periods without a call
+    /// (states the controller never saw) advance the ramp and the angle as the inverter did:
+    /// by the elapsed time at the last frequency.
+    pub fn step(&mut self, d: &DriveState, period: u64) -> DriveCommand {
+        let elapsed = match self.last {
+            Some((p, f_last)) if period > p + 1 => {
+                let skipped = (period - p - 1) as f64;
+                self.angle = (self.angle + 2.0 * PI * f_last * (self.period_s * skipped)) % TAU;
+                period - p
+            }
+            Some(_) | None => 1,
+        };
+        let dt = self.period_s * elapsed as f64;
         let target_f = self.pole_pairs * self.s.target_speed_rad_s / TAU;
-        let f_ramp = self.frequency.step(target_f, self.period_s);
+        let f_ramp = self.frequency.step(target_f, dt);
         // Compensate slip once the ramp has arrived (a ramp-following trim would fight the
         // acceleration torque).
         let trim = if (f_ramp - target_f).abs() < 1e-9 && self.s.max_slip_hz > 0.0 {
             let err = self.s.target_speed_rad_s - d.encoder_speed_rad_s;
-            self.slip.step(err, self.period_s, 0.0)
+            self.slip.step(err, dt, 0.0)
         } else {
             self.slip.integral()
         };
         let f = f_ramp + trim * f_ramp.signum();
         let ratio = (f.abs() / self.s.rated_frequency_hz).min(1.0);
         let u = self.s.boost_v + (self.s.rated_voltage_v - self.s.boost_v) * ratio;
-        let cmd = DriveCommand::enabled(u * self.angle.cos(), u * self.angle.sin());
+        let cmd = match self.s.mode {
+            VfCommandMode::AlphaBeta => {
+                DriveCommand::enabled(u * self.angle.cos(), u * self.angle.sin())
+            }
+            VfCommandMode::RotatingPhasor => DriveCommand::rotating_phasor(u, self.angle, TAU * f),
+        };
         self.angle = (self.angle + 2.0 * PI * f * self.period_s) % TAU;
+        self.last = Some((period, f));
         cmd
     }
 }
@@ -126,8 +163,8 @@ impl crane_controller_sdk::Controller for VfController {
         self.stats.update(s);
         let [slew, derrick] = self.drives.as_mut().expect("init ran");
         crane_controller_sdk::controller::DriveCommands {
-            slewing: slew.step(&s.slewing),
-            derricking: derrick.step(&s.derricking),
+            slewing: slew.step(&s.slewing, s.period_index),
+            derricking: derrick.step(&s.derricking, s.period_index),
         }
     }
 }

@@ -406,3 +406,91 @@ fn a_non_finite_plant_state_stops_the_run_with_an_error() {
         Err(RuntimeError::Diverged { step: 1, .. })
     ));
 }
+
+/// Each command mode is decoded at the boundary, checked and reported: a valid command of each
+/// mode is applied and `command_mode` says which; an oversized phasor is clamped to the
+/// voltage limit and flagged; a negative amplitude, a duty cycle outside 0..1, a non-finite
+/// angle and an unknown mode are rejected, counted, flagged, and the previous reference stays
+/// in force.
+#[test]
+fn command_modes_are_decoded_checked_and_reported() {
+    use crane_controller_sdk::wire::controller_to_plant::command_mode as mode;
+    use crane_controller_sdk::wire::plant_to_controller::command_flags as flags;
+    let mut rt = runtime(Pacing::Lockstep);
+    let both = |p: u64, d: DriveCommand| ControllerCommand {
+        answers_period: p,
+        send_monotonic_ns: 0,
+        slewing: d,
+        derricking: d,
+    };
+    let limit = PlantParams::default()
+        .slewing_drive
+        .inverter
+        .voltage_limit();
+    let valid = [
+        (DriveCommand::enabled(10.0, 0.0), mode::ALPHA_BETA_HOLD),
+        (
+            DriveCommand::rotating_phasor(50.0, 0.3, 314.0),
+            mode::ROTATING_PHASOR,
+        ),
+        (
+            DriveCommand::duty_cycles([0.6, 0.5, 0.4]),
+            mode::DUTY_CYCLES,
+        ),
+    ];
+    for (k, (cmd, m)) in valid.into_iter().enumerate() {
+        period(&mut rt, Some(both(k as u64, cmd)), Liveness::Alive);
+        let st = rt.state();
+        assert_eq!(st.slewing.command_mode, m);
+        assert_eq!(st.slewing.command_flags, 0);
+    }
+    let p = rt.plant().period_index();
+    period(
+        &mut rt,
+        Some(both(
+            p,
+            DriveCommand::rotating_phasor(10.0 * limit, 0.0, 314.0),
+        )),
+        Liveness::Alive,
+    );
+    let st = rt.state();
+    assert_eq!(st.slewing.command_flags, flags::CLAMPED);
+    assert_eq!(rt.counters().clamped_commands, 2);
+    let u = st.slewing.u_alpha_v.hypot(st.slewing.u_beta_v);
+    assert!(
+        (u - limit).abs() < 1e-9 * limit,
+        "{u} V against the limit {limit} V"
+    );
+
+    let unknown = DriveCommand {
+        mode: 7,
+        ..DriveCommand::enabled(1.0, 0.0)
+    };
+    let bad = [
+        DriveCommand::rotating_phasor(-1.0, 0.0, 314.0),
+        DriveCommand::rotating_phasor(10.0, f64::NAN, 314.0),
+        DriveCommand::duty_cycles([0.5, 1.2, 0.5]),
+        DriveCommand::duty_cycles([0.5, -0.01, 0.5]),
+        unknown,
+    ];
+    for (k, cmd) in bad.into_iter().enumerate() {
+        let p = rt.plant().period_index();
+        period(&mut rt, Some(both(p, cmd)), Liveness::Alive);
+        let st = rt.state();
+        assert_eq!(st.slewing.command_flags, flags::REJECTED, "{cmd:?}");
+        assert_eq!(rt.counters().rejected_commands, 2 * (k as u64 + 1));
+        assert_eq!(
+            st.slewing.command_mode,
+            mode::ROTATING_PHASOR,
+            "the clamped phasor stays in force"
+        );
+    }
+    // A disabling command of an unknown mode is still taken.
+    let p = rt.plant().period_index();
+    let off = DriveCommand {
+        mode: 7,
+        ..DriveCommand::disabled()
+    };
+    period(&mut rt, Some(both(p, off)), Liveness::Alive);
+    assert_eq!(rt.state().slewing.status, drive_status::OFF);
+}

@@ -1,8 +1,9 @@
 //! Direct-on-line: grid voltage (380 V, 50 Hz) on both drives from the first state, the paper's
-//! start through the HIL path.
+//! start through the HIL path. The grid is sent as a rotating phasor each period, so the
+//! plant applies it continuously (as `crane-plant simulate` does).
 
 use clap::Parser;
-use crane_controller_sdk::blocks::grid::{grid_voltage, phase_amplitude};
+use crane_controller_sdk::blocks::grid::{grid_command, phase_amplitude};
 use crane_controller_sdk::prelude::*;
 use crane_examples::stats::RunStats;
 use crane_examples::{run_and_print, CommonArgs};
@@ -36,10 +37,8 @@ struct DirectOnLine {
 impl Controller for DirectOnLine {
     fn step(&mut self, state: &PlantState) -> DriveCommands {
         self.stats.update(state);
-        let u = |dir| {
-            let [a, b] = grid_voltage(state.sim_time_s, self.amplitude, self.omega, dir);
-            DriveCommand::enabled(a, b)
-        };
+        // The continuous grid: a rotating phasor (the same function as the plant's `simulate`).
+        let u = |dir| grid_command(state.sim_time_s, self.amplitude, self.omega, dir);
         DriveCommands {
             slewing: u(self.directions[0]),
             derricking: u(self.directions[1]),

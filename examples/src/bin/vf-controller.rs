@@ -2,7 +2,7 @@
 //! compensation. The soft start the paper calls for as its next step.
 
 use clap::Parser;
-use crane_examples::vf::{VfController, VfSettings};
+use crane_examples::vf::{VfCommandMode, VfController, VfSettings};
 use crane_examples::{exit_code, run_and_print, CommonArgs};
 
 /// V/f control of both drives.
@@ -25,6 +25,10 @@ struct Args {
     /// Voltage boost at 0 Hz [V amplitude].
     #[arg(long, default_value_t = 25.0)]
     boost: f64,
+    /// How the voltage is sent: an αβ vector the inverter holds for the period, or a rotating
+    /// phasor it keeps rotating (also through missed periods).
+    #[arg(long, value_enum, default_value_t = VfCommandMode::AlphaBeta)]
+    mode: VfCommandMode,
 }
 
 fn main() -> std::process::ExitCode {
@@ -35,6 +39,7 @@ fn real_main() -> anyhow::Result<()> {
     let a = Args::parse();
     let base = VfSettings {
         boost_v: a.boost,
+        mode: a.mode,
         ..VfSettings::default()
     };
     let mut c = VfController::new(

@@ -1,16 +1,17 @@
-//! Average-value inverter stage of one drive: a voltage reference is sampled once per control
-//! period, checked, limited to what the DC link can apply (|u| ≤ U_dc/√3) and held
-//! (zero-order hold) until the next period; optionally one period late. Faults latch like a
-//! real drive's.
+//! Average-value inverter stage of one drive: a voltage reference (in one of the command modes
+//! of [`super::modulator`]) is taken once per control period, checked, limited to what the DC
+//! link can apply (|u| ≤ U_dc/√3) and kept until the next period; optionally one period late.
+//! Faults latch like a real drive's.
 
+use super::modulator::{CommandMode, VoltageReference, Waveform};
 use super::motor::Ab;
 use super::params::InverterParams;
 
 /// A stator voltage reference for one drive, as a controller sends it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct VoltageCommand {
-    /// Stator voltage reference u_α, u_β [V] (amplitude-invariant αβ frame).
-    pub voltage: Ab,
+    /// What the modulator is to apply (αβ hold, rotating phasor or duty cycles).
+    pub reference: VoltageReference,
     /// Inverter enable; false switches the inverter off and engages the brake.
     pub enable: bool,
     /// Acknowledge a latched fault (taken only while `enable` is false).
@@ -24,7 +25,8 @@ pub enum CommandOutcome {
     Applied,
     /// Magnitude above the inverter's limit: applied clamped to the limit.
     Clamped,
-    /// Not finite: ignored, the previous voltage is held.
+    /// Not finite, a negative amplitude, a duty cycle outside 0..1, or an unknown mode:
+    /// ignored, the previous reference is kept.
     Rejected,
 }
 
@@ -103,11 +105,7 @@ impl InverterStage {
         self.limit = v / 3f64.sqrt();
         let limit = self.limit;
         for cmd in [&mut self.held, &mut self.delayed.0] {
-            let [ua, ub] = cmd.voltage;
-            let mag = ua.hypot(ub);
-            if mag > limit {
-                cmd.voltage = [ua * limit / mag, ub * limit / mag];
-            }
+            cmd.reference = cmd.reference.limited(limit).0;
         }
     }
 
@@ -122,32 +120,25 @@ impl InverterStage {
     }
 
     /// Take the command of a new control period. A disabling command is always taken (its
-    /// voltage does not matter); an enabling one with a non-finite voltage is rejected.
+    /// reference does not matter); an enabling one that fails [`VoltageReference::check`] is
+    /// rejected.
     pub fn apply(&mut self, cmd: VoltageCommand) -> CommandOutcome {
-        let [ua, ub] = cmd.voltage;
-        if !(ua.is_finite() && ub.is_finite()) {
+        if cmd.reference.check().is_err() {
             if cmd.enable {
                 return CommandOutcome::Rejected;
             }
             return self.apply(VoltageCommand {
-                voltage: [0.0, 0.0],
+                reference: VoltageReference::default(),
                 ..cmd
             });
         }
-        let mag = ua.hypot(ub);
-        let (checked, outcome) = if mag > self.limit {
-            let k = self.limit / mag;
-            (
-                VoltageCommand {
-                    voltage: [ua * k, ub * k],
-                    ..cmd
-                },
-                CommandOutcome::Clamped,
-            )
+        let (reference, clamped) = cmd.reference.limited(self.limit);
+        let checked = VoltageCommand { reference, ..cmd };
+        let outcome = if clamped {
+            CommandOutcome::Clamped
         } else {
-            (cmd, CommandOutcome::Applied)
+            CommandOutcome::Applied
         };
-        let clamped = outcome == CommandOutcome::Clamped;
         // The clamp flag travels with the command it belongs to.
         let (effective, effective_clamped) = if self.delay {
             std::mem::replace(&mut self.delayed, (checked, clamped))
@@ -208,6 +199,11 @@ impl InverterStage {
         self.fault
     }
 
+    /// Command mode of the command in force.
+    pub fn command_mode(&self) -> CommandMode {
+        self.held.reference.mode()
+    }
+
     /// Whether the command in force was clamped to the voltage limit.
     pub fn limit_active(&self) -> bool {
         self.clamped
@@ -223,7 +219,7 @@ impl InverterStage {
     #[inline(always)]
     pub fn output(&self) -> StageOutput {
         if self.status() == InverterStatus::Running {
-            StageOutput::Voltage(self.held.voltage)
+            StageOutput::Voltage(self.held.reference.waveform(self.dc_link))
         } else {
             StageOutput::Off {
                 resistance: self.off_resistance,
@@ -236,8 +232,8 @@ impl InverterStage {
 /// What the stage applies to the stator terminals during a step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StageOutput {
-    /// A held voltage vector [V].
-    Voltage(Ab),
+    /// The modulator's voltage, held or rotating [V].
+    Voltage(Waveform),
     /// Switched off: freewheeling into the DC link, modelled as u = −R_off·i1 limited to the
     /// DC-link voltage.
     Off {
@@ -252,9 +248,9 @@ impl StageOutput {
     /// Terminal voltage for stator current `i1` at simulated time `t` [s] (a held vector and the
     /// off state do not depend on `t`).
     #[inline(always)]
-    pub fn voltage(&self, i1: Ab, _t: f64) -> Ab {
+    pub fn voltage(&self, i1: Ab, t: f64) -> Ab {
         match *self {
-            StageOutput::Voltage(u) => u,
+            StageOutput::Voltage(w) => w.at(t),
             StageOutput::Off { resistance, limit } => {
                 let u = [-resistance * i1[0], -resistance * i1[1]];
                 let mag = u[0].hypot(u[1]);
@@ -281,7 +277,7 @@ mod tests {
 
     fn on(u: f64) -> VoltageCommand {
         VoltageCommand {
-            voltage: [u, 0.0],
+            reference: VoltageReference::AlphaBetaHold([u, 0.0]),
             enable: true,
             fault_reset: false,
         }
@@ -292,13 +288,19 @@ mod tests {
         let mut s = stage();
         assert_eq!(s.apply(on(100.0)), CommandOutcome::Applied);
         assert_eq!(s.apply(on(1e6)), CommandOutcome::Clamped);
-        assert_eq!(s.output(), StageOutput::Voltage([s.voltage_limit(), 0.0]));
+        assert_eq!(
+            s.output(),
+            StageOutput::Voltage(Waveform::Held([s.voltage_limit(), 0.0]))
+        );
         assert_eq!(s.apply(on(f64::NAN)), CommandOutcome::Rejected);
         // The previous (clamped) voltage is held.
-        assert_eq!(s.output(), StageOutput::Voltage([s.voltage_limit(), 0.0]));
+        assert_eq!(
+            s.output(),
+            StageOutput::Voltage(Waveform::Held([s.voltage_limit(), 0.0]))
+        );
         // A disabling command is taken whatever its voltage.
         let off = VoltageCommand {
-            voltage: [f64::NAN, 0.0],
+            reference: VoltageReference::AlphaBetaHold([f64::NAN, 0.0]),
             enable: false,
             fault_reset: false,
         };
@@ -353,6 +355,9 @@ mod tests {
         s.apply(on(10.0));
         assert_eq!(s.status(), InverterStatus::Off, "first period: nothing yet");
         s.apply(on(20.0));
-        assert_eq!(s.output(), StageOutput::Voltage([10.0, 0.0]));
+        assert_eq!(
+            s.output(),
+            StageOutput::Voltage(Waveform::Held([10.0, 0.0]))
+        );
     }
 }

@@ -11,6 +11,7 @@ pub mod identification;
 mod integrator;
 mod inverter;
 mod mechanics;
+mod modulator;
 mod motor;
 mod outputs;
 pub mod params;
@@ -22,6 +23,9 @@ mod validate;
 pub use integrator::rk4_step;
 pub use inverter::{CommandOutcome, Fault, InverterStage, InverterStatus, VoltageCommand};
 pub use mechanics::{Coordinates, Disturbance};
+pub use modulator::{
+    duty_to_alpha_beta, CommandMode, Phasor, ReferenceError, VoltageReference, Waveform,
+};
 pub use motor::{Ab, InductionMachine, MotorParams, SteadyState};
 pub use outputs::{CraneOutputs, DriveOutputs, EnergyBalance};
 pub use params::PlantParams;

@@ -254,6 +254,12 @@ impl Plant {
         self.step_index as f64 * self.dt
     }
 
+    /// Simulated time [s] at the start of control period `period` (the same f64 as
+    /// [`Plant::time`] at that step).
+    pub fn period_start_time(&self, period: u64) -> f64 {
+        (period * self.steps_per_period) as f64 * self.dt
+    }
+
     /// Plant step [s].
     pub fn dt(&self) -> f64 {
         self.dt

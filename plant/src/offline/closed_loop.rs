@@ -132,13 +132,14 @@ pub fn closed_loop_with_progress<C: Controller>(
             break Some(e);
         }
         let state = rt.state();
-        let c = controller.step(&state);
-        rt.offer(&ControllerCommand {
-            answers_period: state.period_index,
-            send_monotonic_ns: 0,
-            slewing: c.slewing,
-            derricking: c.derricking,
-        });
+        if let Some(c) = controller.answer(&state) {
+            rt.offer(&ControllerCommand {
+                answers_period: state.period_index,
+                send_monotonic_ns: 0,
+                slewing: c.slewing,
+                derricking: c.derricking,
+            });
+        }
         last_state = Some(state);
         if let Err(e) = rt.close_period(Liveness::Alive) {
             break Some(e);

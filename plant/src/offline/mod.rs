@@ -11,19 +11,20 @@ pub use closed_loop::{
 pub use replay::{replay, ReplayError};
 
 use crate::model::params::GridParams;
-use crate::model::{DriveId, Plant, PlantParams, VoltageCommand};
+use crate::model::{DriveId, Phasor, Plant, PlantParams, VoltageCommand, VoltageReference};
 use crate::report::RunReport;
 use crate::runtime::Finished;
 use crate::trace::TraceSummary;
-use crane_controller_sdk::blocks::grid::grid_voltage;
+use crane_controller_sdk::blocks::grid::grid_command;
 use crane_controller_sdk::controller::DriveCommands;
 use crane_controller_sdk::wire::{DriveCommand, PlantState};
 use crane_controller_sdk::Controller;
 use std::path::PathBuf;
 
-/// The built-in grid source: both motors direct-on-line, sampled once per control period and
-/// passed through the same inverter stage as a controller's command. As a [`Controller`] it
-/// is what `simulate` runs in the closed loop.
+/// The built-in grid source: both motors direct-on-line, the grid sent once per control
+/// period as a rotating phasor ([`grid_command`]) that the inverter stage rotates continuously,
+/// so the supply is continuous inside the RK4 stages. As a [`Controller`] it is what
+/// `simulate` runs in the closed loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GridSource {
     amplitude: f64,
@@ -41,16 +42,25 @@ impl GridSource {
         }
     }
 
-    fn voltage(&self, t_s: f64, d: DriveId) -> [f64; 2] {
-        grid_voltage(t_s, self.amplitude, self.omega, self.directions[d.index()])
+    fn command(&self, t_s: f64, d: DriveId) -> DriveCommand {
+        grid_command(t_s, self.amplitude, self.omega, self.directions[d.index()])
     }
 
-    /// Commands for the control period starting at `t_s`.
+    /// Commands for the control period starting at `t_s`, as the inverter stage takes them
+    /// (for runs that drive a [`Plant`] directly).
     pub fn commands(&self, t_s: f64) -> [VoltageCommand; 2] {
-        DriveId::ALL.map(|d| VoltageCommand {
-            voltage: self.voltage(t_s, d),
-            enable: true,
-            fault_reset: false,
+        DriveId::ALL.map(|d| {
+            let c = self.command(t_s, d);
+            VoltageCommand {
+                reference: VoltageReference::RotatingPhasor(Phasor {
+                    amplitude_v: c.phasor_amplitude_v,
+                    angle_rad: c.phasor_angle_rad,
+                    speed_rad_s: c.phasor_speed_rad_s,
+                    epoch_s: t_s,
+                }),
+                enable: true,
+                fault_reset: false,
+            }
         })
     }
 }
@@ -58,11 +68,9 @@ impl GridSource {
 impl Controller for GridSource {
     fn step(&mut self, state: &PlantState) -> DriveCommands {
         let t = state.sim_time_s;
-        let [sa, sb] = self.voltage(t, DriveId::Slewing);
-        let [da, db] = self.voltage(t, DriveId::Derricking);
         DriveCommands {
-            slewing: DriveCommand::enabled(sa, sb),
-            derricking: DriveCommand::enabled(da, db),
+            slewing: self.command(t, DriveId::Slewing),
+            derricking: self.command(t, DriveId::Derricking),
         }
     }
 }

@@ -4,7 +4,7 @@
 //! in control periods, so that the rules are deterministic; wall-clock facts (a dead or
 //! stalled controller) come in from the transport adapter as [`Liveness`].
 
-use super::wire_map::voltage_command;
+use super::wire_map::{voltage_command, UnknownMode};
 use crate::model::{CommandOutcome, DriveId, Fault, Plant};
 use crane_controller_sdk::wire::plant_to_controller::command_flags;
 use crane_controller_sdk::wire::{ControllerCommand, TimingCounters};
@@ -170,8 +170,9 @@ impl CommandRules {
         tripped
     }
 
-    /// Hand a command to the inverters: non-finite voltages rejected (previous voltage held),
-    /// oversized ones clamped, both counted and flagged.
+    /// Hand a command to the inverters: unknown modes, non-finite values, negative phasor
+    /// amplitudes and duty cycles outside 0..1 rejected (previous reference kept), oversized
+    /// voltages clamped, both counted and flagged.
     pub fn apply(
         &mut self,
         plant: &mut Plant,
@@ -184,10 +185,15 @@ impl CommandRules {
             self.last_valid_period = [period; 2];
             self.controller_seen = true;
         }
-        let outcomes = plant.apply_commands([
-            voltage_command(&cmd.slewing),
-            voltage_command(&cmd.derricking),
-        ]);
+        let epoch = plant.period_start_time(cmd.answers_period);
+        let outcomes = [
+            (DriveId::Slewing, &cmd.slewing),
+            (DriveId::Derricking, &cmd.derricking),
+        ]
+        .map(|(d, c)| match voltage_command(c, epoch) {
+            Ok(v) => plant.inverter_mut(d).apply(v),
+            Err(UnknownMode(_)) => CommandOutcome::Rejected,
+        });
         for (k, o) in outcomes.iter().enumerate() {
             self.flags[k] = match o {
                 CommandOutcome::Applied => 0,

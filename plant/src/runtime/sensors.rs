@@ -1,13 +1,12 @@
 //! What the controller sees: the drives' sensors (phase currents, quantised encoder) with their
 //! injectable faults, and the assembly of the published state.
 
-use super::wire_map::{fault_code, status_code};
+use super::wire_map::{command_mode_code, fault_code, status_code};
 use crate::model::params::{DriveParams, PlantParams};
 use crate::model::{phase_currents, Encoder};
 use crate::model::{DriveId, InverterStatus, Plant};
 use crane_controller_sdk::blocks::transforms::clarke;
 use crane_controller_sdk::wire::control::{crane_injected, injected};
-use crane_controller_sdk::wire::controller_to_plant::command_mode;
 use crane_controller_sdk::wire::plant_to_controller::brake_state;
 use crane_controller_sdk::wire::{self, CraneState, DriveState, PlantState, TimingCounters};
 
@@ -187,7 +186,7 @@ impl Sensors {
             } else {
                 brake_state::ENGAGED
             },
-            command_mode: command_mode::ALPHA_BETA_HOLD,
+            command_mode: command_mode_code(inv.command_mode()),
             rotor_flux_alpha_wb: o.rotor_flux[0],
             rotor_flux_beta_wb: o.rotor_flux[1],
             torque_nm: o.torque_nm,

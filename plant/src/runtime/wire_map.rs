@@ -3,7 +3,9 @@
 use super::requests::{CancelTarget, Request};
 use super::sensors::EncoderHealth;
 use crate::model::params::{DriveParams, PlantParams};
-use crate::model::{DriveId, Fault, InverterStatus, VoltageCommand};
+use crate::model::{
+    CommandMode, DriveId, Fault, InverterStatus, Phasor, VoltageCommand, VoltageReference,
+};
 use crane_controller_sdk::wire::control::control_kind as kind;
 use crane_controller_sdk::wire::controller_to_plant::{command_mode, drive_flags};
 use crane_controller_sdk::wire::plant_info::inverter_model;
@@ -30,19 +32,46 @@ pub fn fault_code(f: Fault) -> u32 {
     }
 }
 
-/// A drive command as the model's inverter stage takes it. Only the αβ-hold mode is modelled
-/// so far: a command in another mode carries no usable voltage and is rejected like a
-/// non-finite one (previous voltage held).
-pub fn voltage_command(c: &DriveCommand) -> VoltageCommand {
-    let voltage = if c.mode == command_mode::ALPHA_BETA_HOLD {
-        [c.u_alpha_v, c.u_beta_v]
-    } else {
-        [f64::NAN; 2]
+/// A wire command mode this plant does not know.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("command mode {0} is not one of 0 (αβ hold), 1 (rotating phasor), 2 (duty cycles)")]
+pub struct UnknownMode(pub u32);
+
+/// A drive command decoded into the model's typed reference. `answered_start_s` is the
+/// simulated time at the start of the period the command answers: the epoch of a rotating
+/// phasor's angle. The values are checked by the inverter stage (non-finite, negative
+/// amplitude, duty outside 0..1: rejected; oversized: clamped). An unknown mode is an error
+/// unless the command disables the drive (a disabling command is taken whatever its voltage).
+pub fn voltage_command(
+    c: &DriveCommand,
+    answered_start_s: f64,
+) -> Result<VoltageCommand, UnknownMode> {
+    let enable = c.flags & drive_flags::ENABLE != 0;
+    let reference = match c.mode {
+        command_mode::ALPHA_BETA_HOLD => VoltageReference::AlphaBetaHold([c.u_alpha_v, c.u_beta_v]),
+        command_mode::ROTATING_PHASOR => VoltageReference::RotatingPhasor(Phasor {
+            amplitude_v: c.phasor_amplitude_v,
+            angle_rad: c.phasor_angle_rad,
+            speed_rad_s: c.phasor_speed_rad_s,
+            epoch_s: answered_start_s,
+        }),
+        command_mode::DUTY_CYCLES => VoltageReference::DutyCycles([c.duty_a, c.duty_b, c.duty_c]),
+        other if enable => return Err(UnknownMode(other)),
+        _ => VoltageReference::default(),
     };
-    VoltageCommand {
-        voltage,
-        enable: c.flags & drive_flags::ENABLE != 0,
+    Ok(VoltageCommand {
+        reference,
+        enable,
         fault_reset: c.flags & drive_flags::FAULT_RESET != 0,
+    })
+}
+
+/// Wire code of a command mode.
+pub fn command_mode_code(m: CommandMode) -> u32 {
+    match m {
+        CommandMode::AlphaBetaHold => command_mode::ALPHA_BETA_HOLD,
+        CommandMode::RotatingPhasor => command_mode::ROTATING_PHASOR,
+        CommandMode::DutyCycles => command_mode::DUTY_CYCLES,
     }
 }
 
