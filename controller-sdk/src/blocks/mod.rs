@@ -3,4 +3,5 @@
 pub mod grid;
 pub mod pi;
 pub mod ramp;
+pub mod svpwm;
 pub mod transforms;
