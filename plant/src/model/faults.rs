@@ -18,7 +18,7 @@ impl Plant {
             return false;
         }
         let before = self.model.stored_energy(&self.y);
-        self.model.mech.m = kg;
+        self.model.mech.set_load_mass(kg);
         self.jump_external_j += self.model.stored_energy(&self.y) - before;
         true
     }

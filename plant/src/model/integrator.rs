@@ -11,11 +11,29 @@ pub fn rk4_step<const N: usize>(
     h: f64,
     mut f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
 ) {
+    // Element-wise loops over plain slices: the same floating-point operations in the same
+    // order as `y + k·h` on the vectors (bit-identical), without nalgebra's per-element
+    // iterator bookkeeping.
+    let half = 0.5 * h;
     let k1 = f(y);
-    let k2 = f(&(*y + k1 * (0.5 * h)));
-    let k3 = f(&(*y + k2 * (0.5 * h)));
-    let k4 = f(&(*y + k3 * h));
-    *y += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+    let k2 = f(&axpy(y, &k1, half));
+    let k3 = f(&axpy(y, &k2, half));
+    let k4 = f(&axpy(y, &k3, h));
+    let sixth = h / 6.0;
+    let (k1, k2, k3, k4) = (k1.as_slice(), k2.as_slice(), k3.as_slice(), k4.as_slice());
+    for (i, yi) in y.as_mut_slice().iter_mut().enumerate() {
+        *yi += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth;
+    }
+}
+
+/// `y + k·h`.
+#[inline(always)]
+fn axpy<const N: usize>(y: &SVector<f64, N>, k: &SVector<f64, N>, h: f64) -> SVector<f64, N> {
+    let mut out = *y;
+    for (o, ki) in out.as_mut_slice().iter_mut().zip(k.as_slice()) {
+        *o += ki * h;
+    }
+    out
 }
 
 #[cfg(test)]

@@ -49,6 +49,8 @@ pub struct CraneMechanics {
     pub w: f64,
     /// 1/v_s of the trolley friction [s/m].
     pub inv_vs: f64,
+    /// Pendulum stiffness k = m·g/H [N/m], precomputed.
+    pub k_pend: f64,
 }
 
 /// External loads on the crane (wind), constant over a step.
@@ -96,7 +98,14 @@ impl CraneMechanics {
             inv_ws: 1.0 / r.slewing_speed_scale_rad_per_s,
             w: r.trolley_force_n,
             inv_vs: 1.0 / r.trolley_speed_scale_m_per_s,
+            k_pend: c.load_mass_kg * c.gravity_m_per_s2 / c.suspension_length_m,
         }
+    }
+
+    /// Change the load mass m [kg] (and the coefficients that depend on it).
+    pub fn set_load_mass(&mut self, kg: f64) {
+        self.m = kg;
+        self.k_pend = kg * self.g / self.h;
     }
 
     /// Elastic-viscous torque in the slewing drive ("tower torque") C1(α−φ) + b1(α̇−φ̇) [N·m].
@@ -125,7 +134,7 @@ impl CraneMechanics {
         let (x, z) = (q[idx::X], q[idx::Z]);
         let (dphi, dpsi, dx, dz) = (v[idx::PHI], v[idx::PSI], v[idx::X], v[idx::Z]);
         let (s, c) = (q[idx::PHI] - q[idx::PSI]).sin_cos();
-        let k = self.m * self.g / self.h;
+        let k = self.k_pend;
         let tower = self.tower_torque(q, v);
         let rope = self.rope_force(q, v);
         let m2 = self.m2 * (dphi * self.inv_ws).tanh();

@@ -147,7 +147,7 @@ const FLUSH_TO_ZERO: f64 = 1e-100;
 
 #[inline(always)]
 fn flush_tiny(y: &mut StateVector) {
-    for v in y.iter_mut() {
+    for v in y.as_mut_slice() {
         if v.abs() < FLUSH_TO_ZERO {
             *v = 0.0;
         }
@@ -332,7 +332,7 @@ impl Plant {
         {
             self.inverters[DriveId::Derricking.index()].trip(super::inverter::Fault::LimitSwitch);
         }
-        if self.diverged_at.is_none() && !self.y.iter().all(|v| v.is_finite()) {
+        if self.diverged_at.is_none() && !self.y.as_slice().iter().all(|v| v.is_finite()) {
             self.diverged_at = Some(self.step_index);
         }
     }
