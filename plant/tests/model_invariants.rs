@@ -14,9 +14,12 @@ fn offline(params: &PlantParams, duration_s: f64) -> crane_plant::offline::Offli
     simulate(params, &opts, |_| {}).expect("simulation runs")
 }
 
-/// Drives off (brakes without torque), no friction, no damping.
+/// Drives off (brakes without torque), no friction, no damping, lossless gears (the gear
+/// also loses energy while the mechanism accelerates the rotor behind it).
 fn conservative_params() -> PlantParams {
     let mut p = PlantParams::default();
+    p.slewing_drive.gear_efficiency = 1.0;
+    p.derricking_drive.gear_efficiency = 1.0;
     p.crane.slewing_damping_nms_per_rad = 0.0;
     p.crane.rope_damping_ns_per_m = 0.0;
     p.resistance.slewing_torque_nm = 0.0;
@@ -33,8 +36,8 @@ fn energy_balance_closes_over_the_paper_scenario() {
     assert!(e.input_j > 1e5, "the motors took energy: {e:?}");
     assert!(e.dissipated_j > 0.0 && e.stored_change_j > 0.0, "{e:?}");
     let residual = (e.input_j - e.stored_change_j - e.dissipated_j) / e.input_j;
-    assert!(residual.abs() < 1e-4, "residual {residual:e} of {e:?}");
-    assert!(e.residual_rel.abs() < 1e-4);
+    assert!(residual.abs() < 1e-7, "residual {residual:e} of {e:?}");
+    assert!(e.residual_rel.abs() < 1e-7);
 }
 
 #[test]
@@ -57,7 +60,7 @@ fn energy_balance_closes_when_drives_trip_and_brake() {
         plant.step();
     }
     let e = plant.energy_balance();
-    assert!(e.residual_rel().abs() < 1e-4, "{e:?}");
+    assert!(e.residual_rel().abs() < 1e-7, "{e:?}");
     // Off state: no current, and the drive speed has been braked down.
     let i = plant.drive_outputs(DriveId::Slewing).stator_current;
     assert!(i[0].hypot(i[1]) < 1e-3, "stator current decayed: {i:?}");
@@ -303,7 +306,7 @@ fn overcurrent_trips_a_running_drive_and_the_energy_balance_still_closes() {
         plant.inverter(DriveId::Slewing).status(),
         crane_plant::model::InverterStatus::Running
     );
-    assert!(plant.energy_balance().residual_rel().abs() < 1e-4);
+    assert!(plant.energy_balance().residual_rel().abs() < 1e-7);
 }
 
 #[test]
@@ -348,7 +351,7 @@ fn trolley_limit_switch_stops_an_inward_run_before_the_crane_axis() {
     );
     assert!(plant.state()[idx::RATE + idx::Z].abs() < 0.05, "at rest");
     assert!(plant.state().iter().all(|v| v.is_finite()));
-    assert!(r.report.energy.residual_rel.abs() < 1e-4);
+    assert!(r.report.energy.residual_rel.abs() < 1e-7);
 }
 
 #[test]

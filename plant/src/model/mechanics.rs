@@ -1,7 +1,7 @@
 //! The 6-DOF crane mechanics from Lagrange's equations (physics reference §2, exact sin/cos).
 //!
 //! ```text
-//! I1·α̈                 = Q_α − C1(α−φ) − b1(α̇−φ̇)
+//! I1·α̈                 = Q_α − C1(α−φ) − b1(α̇−φ̇)      (I1, I3 include the rotors: drive.rs)
 //! I3·β̈                 = Q_β − r·[C3(rβ−z) + b3(rβ̇−ż)]
 //! (I2+m3z²)φ̈ + 2m3zżφ̇ = −M2(φ̇) + M_wind − k·xz·sin(φ−ψ) + C1(α−φ) + b1(α̇−φ̇)
 //! m x²ψ̈ + 2m xẋψ̇      = k·xz·sin(φ−ψ) + x·F_t
@@ -13,6 +13,19 @@
 
 use super::params::{CraneParams, ResistanceParams};
 use super::state::{idx, DOF};
+
+/// tanh(x), with the saturated range answered inline: for |x| ≥ 20, tanh(x) rounds to ±1 in
+/// f64 (1 − tanh(20) ≈ 8·10⁻¹⁸ < half an ulp of 1), so the result is bit-identical to
+/// `x.tanh()` while the regularisations of friction, brake and gear, which run saturated
+/// almost all the time, skip the libm call.
+#[inline(always)]
+pub(super) fn saturating_tanh(x: f64) -> f64 {
+    if x.abs() >= 20.0 {
+        1f64.copysign(x)
+    } else {
+        x.tanh()
+    }
+}
 
 /// Precomputed mechanical coefficients.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -51,6 +64,11 @@ pub struct CraneMechanics {
     pub inv_vs: f64,
     /// Pendulum stiffness k = m·g/H [N/m], precomputed.
     pub k_pend: f64,
+    /// 1/I1, 1/I3, 1/m, 1/m3, precomputed.
+    inv_i1: f64,
+    inv_i3: f64,
+    inv_m: f64,
+    inv_m3: f64,
 }
 
 /// External loads on the crane (wind), constant over a step.
@@ -99,6 +117,10 @@ impl CraneMechanics {
             w: r.trolley_force_n,
             inv_vs: 1.0 / r.trolley_speed_scale_m_per_s,
             k_pend: c.load_mass_kg * c.gravity_m_per_s2 / c.suspension_length_m,
+            inv_i1: 1.0 / c.slewing_drive_inertia_kgm2,
+            inv_i3: 1.0 / c.derricking_drive_inertia_kgm2,
+            inv_m: 1.0 / c.load_mass_kg,
+            inv_m3: 1.0 / c.trolley_mass_kg,
         }
     }
 
@@ -106,6 +128,7 @@ impl CraneMechanics {
     pub fn set_load_mass(&mut self, kg: f64) {
         self.m = kg;
         self.k_pend = kg * self.g / self.h;
+        self.inv_m = 1.0 / kg;
     }
 
     /// Elastic-viscous torque in the slewing drive ("tower torque") C1(α−φ) + b1(α̇−φ̇) [N·m].
@@ -121,14 +144,30 @@ impl CraneMechanics {
             + self.b3 * (self.r * v[idx::BETA] - v[idx::Z])
     }
 
-    /// Accelerations for generalised drive forces `q_alpha` [N·m on α] and `q_beta` [N·m on β].
+    /// Diagonal of the mass matrix M(q) = ∂²T/∂q̇² of the kinetic energy (the paper's
+    /// coordinates give a diagonal one): I1, I2 + m3z², m x², m, m3, I3.
     #[inline(always)]
-    pub fn accelerations(
+    pub fn mass_diagonal(&self, q: &Coordinates) -> Coordinates {
+        let (x, z) = (q[idx::X], q[idx::Z]);
+        let mut m = [0.0; DOF];
+        m[idx::ALPHA] = self.i1;
+        m[idx::PHI] = self.i2 + self.m3 * z * z;
+        m[idx::PSI] = self.m * x * x;
+        m[idx::X] = self.m;
+        m[idx::Z] = self.m3;
+        m[idx::BETA] = self.i3;
+        m
+    }
+
+    /// Generalised forces f(q, q̇) of everything but the drives, so that
+    /// M(q)·q̈ = f + Q_drive: Coriolis/centripetal terms ∂T/∂q − (∂²T/∂q̇∂q)·q̇, elastic and
+    /// gravity forces −∂V/∂q, Rayleigh damping −∂D/∂q̇, the resistances and the disturbances.
+    /// Also the power flows of these forces.
+    #[inline(always)]
+    pub fn generalised_forces(
         &self,
         q: &Coordinates,
         v: &Coordinates,
-        q_alpha: f64,
-        q_beta: f64,
         dist: &Disturbance,
     ) -> (Coordinates, MechanicalPowers) {
         let (x, z) = (q[idx::X], q[idx::Z]);
@@ -137,21 +176,18 @@ impl CraneMechanics {
         let k = self.k_pend;
         let tower = self.tower_torque(q, v);
         let rope = self.rope_force(q, v);
-        let m2 = self.m2 * (dphi * self.inv_ws).tanh();
-        let w = self.w * (dz * self.inv_vs).tanh();
+        let m2 = self.m2 * saturating_tanh(dphi * self.inv_ws);
+        let w = self.w * saturating_tanh(dz * self.inv_vs);
         let pend_torque = k * x * z * s;
 
-        let mut a = [0.0; DOF];
-        a[idx::ALPHA] = (q_alpha - tower) / self.i1;
-        a[idx::BETA] = (q_beta - self.r * rope) / self.i3;
-        a[idx::PHI] = (dist.slewing_torque_nm - m2 - pend_torque + tower
-            - 2.0 * self.m3 * z * dz * dphi)
-            / (self.i2 + self.m3 * z * z);
-        a[idx::PSI] = (pend_torque + x * dist.load_tangential_force_n
-            - 2.0 * self.m * x * dx * dpsi)
-            / (self.m * x * x);
-        a[idx::X] = x * dpsi * dpsi + (dist.load_radial_force_n - k * (x - z * c)) / self.m;
-        a[idx::Z] = z * dphi * dphi + (rope - w - k * (z - x * c)) / self.m3;
+        let mut f = [0.0; DOF];
+        f[idx::ALPHA] = -tower;
+        f[idx::BETA] = -self.r * rope;
+        f[idx::PHI] =
+            dist.slewing_torque_nm - m2 - pend_torque + tower - 2.0 * self.m3 * z * dz * dphi;
+        f[idx::PSI] = pend_torque + x * dist.load_tangential_force_n - 2.0 * self.m * x * dx * dpsi;
+        f[idx::X] = self.m * x * dpsi * dpsi + dist.load_radial_force_n - k * (x - z * c);
+        f[idx::Z] = self.m3 * z * dphi * dphi + rope - w - k * (z - x * c);
 
         let dtw = v[idx::ALPHA] - dphi;
         let drp = self.r * v[idx::BETA] - dz;
@@ -162,7 +198,36 @@ impl CraneMechanics {
                 + dist.load_radial_force_n * dx
                 + dist.load_tangential_force_n * x * dpsi,
         };
-        (a, powers)
+        (f, powers)
+    }
+
+    /// q̈ = M(q)⁻¹·f for the total generalised forces `f` (drives included).
+    #[inline(always)]
+    pub fn solve_accelerations(&self, q: &Coordinates, f: &Coordinates) -> Coordinates {
+        let (x, z) = (q[idx::X], q[idx::Z]);
+        let mut a = [0.0; DOF];
+        a[idx::ALPHA] = f[idx::ALPHA] * self.inv_i1;
+        a[idx::PHI] = f[idx::PHI] / (self.i2 + self.m3 * z * z);
+        a[idx::PSI] = f[idx::PSI] / (self.m * x * x);
+        a[idx::X] = f[idx::X] * self.inv_m;
+        a[idx::Z] = f[idx::Z] * self.inv_m3;
+        a[idx::BETA] = f[idx::BETA] * self.inv_i3;
+        a
+    }
+
+    /// Accelerations for generalised drive forces `q_alpha` [N·m on α] and `q_beta` [N·m on β].
+    pub fn accelerations(
+        &self,
+        q: &Coordinates,
+        v: &Coordinates,
+        q_alpha: f64,
+        q_beta: f64,
+        dist: &Disturbance,
+    ) -> (Coordinates, MechanicalPowers) {
+        let (mut f, powers) = self.generalised_forces(q, v, dist);
+        f[idx::ALPHA] += q_alpha;
+        f[idx::BETA] += q_beta;
+        (self.solve_accelerations(q, &f), powers)
     }
 
     /// Kinetic energy T [J].

@@ -54,6 +54,10 @@ pub struct InductionMachine {
     pub sigma_l1: f64,
     /// Rotor coupling factor k_r = L12 / L2.
     pub kr: f64,
+    /// 1 / L2 [1/H], precomputed.
+    inv_l2: f64,
+    /// 1 / (σ·L1) [1/H], precomputed.
+    inv_sigma_l1: f64,
 }
 
 /// Time derivatives of one machine's electrical states.
@@ -82,6 +86,7 @@ impl InductionMachine {
         let l12 = m.mutual_inductance_h;
         let l1 = m.stator_leakage_inductance_h + l12;
         let l2 = m.rotor_leakage_inductance_h + l12;
+        let sigma_l1 = l1 - l12 * l12 / l2;
         Self {
             p: f64::from(m.pole_pairs),
             r1: m.stator_resistance_ohm,
@@ -89,8 +94,10 @@ impl InductionMachine {
             l1,
             l2,
             l12,
-            sigma_l1: l1 - l12 * l12 / l2,
+            sigma_l1,
             kr: l12 / l2,
+            inv_l2: 1.0 / l2,
+            inv_sigma_l1: 1.0 / sigma_l1,
         }
     }
 
@@ -98,8 +105,8 @@ impl InductionMachine {
     #[inline(always)]
     pub fn rotor_current(&self, i1: Ab, psi2: Ab) -> Ab {
         [
-            (psi2[0] - self.l12 * i1[0]) / self.l2,
-            (psi2[1] - self.l12 * i1[1]) / self.l2,
+            (psi2[0] - self.l12 * i1[0]) * self.inv_l2,
+            (psi2[1] - self.l12 * i1[1]) * self.inv_l2,
         ]
     }
 
@@ -115,8 +122,8 @@ impl InductionMachine {
             -self.r2 * i2[1] + w * jpsi[1],
         ];
         let di1 = [
-            (u[0] - self.r1 * i1[0] - self.kr * dpsi2[0]) / self.sigma_l1,
-            (u[1] - self.r1 * i1[1] - self.kr * dpsi2[1]) / self.sigma_l1,
+            (u[0] - self.r1 * i1[0] - self.kr * dpsi2[0]) * self.inv_sigma_l1,
+            (u[1] - self.r1 * i1[1] - self.kr * dpsi2[1]) * self.inv_sigma_l1,
         ];
         MotorRates { di1, dpsi2 }
     }
@@ -133,11 +140,11 @@ impl InductionMachine {
         1.5 * dot(u, i1)
     }
 
-    /// Copper losses [W] of stator and rotor: (3/2)(R1|i1|² + R2|i2|²).
+    /// Copper losses [W] of stator and rotor: (3/2)·R1|i1|² and (3/2)·R2|i2|².
     #[inline(always)]
-    pub fn copper_loss(&self, i1: Ab, psi2: Ab) -> f64 {
+    pub fn copper_losses(&self, i1: Ab, psi2: Ab) -> [f64; 2] {
         let i2 = self.rotor_current(i1, psi2);
-        1.5 * (self.r1 * dot(i1, i1) + self.r2 * dot(i2, i2))
+        [1.5 * self.r1 * dot(i1, i1), 1.5 * self.r2 * dot(i2, i2)]
     }
 
     /// Stored magnetic energy [J]: (3/4)(ψ1·i1 + ψ2·i2).

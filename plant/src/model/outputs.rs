@@ -125,6 +125,8 @@ impl Plant {
             + acc(idx::E_DAMPING)
             + acc(idx::E_FRICTION)
             + acc(idx::E_DRIVE)
+            + acc(idx::E_BRAKE)
+            + acc(idx::E_ROTOR_COPPER)
             + self.jump_dissipated_j;
         let model = self.model();
         let stored_change_j = model.stored_energy(y) - model.stored_energy(y0);

@@ -63,11 +63,13 @@ pub struct CraneParams {
     pub load_mass_kg: f64,
     /// Trolley mass m3 [kg].
     pub trolley_mass_kg: f64,
-    /// Slewing drive inertia reduced to the crane axis I1 [kg·m²] (includes the motor rotor).
+    /// Slewing drive inertia reduced to the crane axis I1 [kg·m²], the paper's lumped value:
+    /// includes the motor rotor (u1²·J_r, see `slewing-drive.rotor-inertia-kgm2`).
     pub slewing_drive_inertia_kgm2: f64,
     /// Slewing part (tower top + jib) inertia I2 [kg·m²].
     pub slewing_part_inertia_kgm2: f64,
-    /// Derricking drive inertia reduced to the drum I3 [kg·m²] (includes the motor rotor).
+    /// Derricking drive inertia reduced to the drum I3 [kg·m²], the paper's lumped value:
+    /// includes the motor rotor (u3²·J_r, see `derricking-drive.rotor-inertia-kgm2`).
     pub derricking_drive_inertia_kgm2: f64,
     /// Torsional stiffness of the slewing drive reduced to the crane axis C1 [N·m/rad].
     pub slewing_stiffness_nm_per_rad: f64,
@@ -146,10 +148,15 @@ impl Default for ResistanceParams {
 pub struct DriveParams {
     /// Gear ratio u (motor speed / load-side speed).
     pub gear_ratio: f64,
-    /// Gear efficiency η, applied in the direction of power flow.
+    /// Gear efficiency η, applied in the direction of power flow to the torque the gear
+    /// transmits (not to the torque that accelerates the rotor).
     pub gear_efficiency: f64,
+    /// Motor rotor inertia on the motor shaft, in front of the gear, J_r [kg·m²] (MTH 112-6:
+    /// 0.0687, paper). It is part of the crane's lumped drive inertia (I1 or I3); the mechanism
+    /// behind the gear has I − u²·J_r. 0 puts all of I behind the gear, as the paper does.
+    pub rotor_inertia_kgm2: f64,
     /// Power scale [W] over which the efficiency switches between η (motoring) and 1/η
-    /// (power flowing back): η_eff = η^tanh(P/P_s).
+    /// (power flowing back): e = (1 + a·s)/(1 − a·s), a = (η − 1)/(η + 1), s = tanh(P/P_s).
     pub efficiency_power_scale_w: f64,
     /// Holding brake torque capacity at the motor shaft [N·m].
     pub brake_torque_nm: f64,
@@ -180,6 +187,7 @@ impl DriveParams {
         Self {
             gear_ratio: 17.0,
             gear_efficiency: 0.71,
+            rotor_inertia_kgm2: 0.0687,
             efficiency_power_scale_w: 45.0,
             brake_torque_nm: 95.0,
             brake_speed_scale_rad_per_s: 0.1,

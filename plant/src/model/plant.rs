@@ -20,10 +20,10 @@ pub struct Drive {
 }
 
 impl Drive {
-    fn new(p: &DriveParams) -> Self {
+    fn new(p: &DriveParams, total_inertia: f64) -> Self {
         Self {
             machine: InductionMachine::new(&p.motor),
-            train: DriveTrain::new(p),
+            train: DriveTrain::new(p, total_inertia),
         }
     }
 }
@@ -71,8 +71,8 @@ impl Model {
         Self {
             mech: CraneMechanics::new(&p.crane, &p.resistance),
             drives: [
-                Drive::new(&p.slewing_drive),
-                Drive::new(&p.derricking_drive),
+                Drive::new(&p.slewing_drive, p.crane.slewing_drive_inertia_kgm2),
+                Drive::new(&p.derricking_drive, p.crane.derricking_drive_inertia_kgm2),
             ],
         }
     }
@@ -82,14 +82,16 @@ impl Model {
     pub fn derivative(&self, y: &StateVector, inp: &StepInputs) -> StateVector {
         let (q, v) = split(y);
         let mut dy = StateVector::zeros();
-        let mut load = [0.0; 2];
-        let mut copper = 0.0;
-        let mut drive_loss = 0.0;
+        let (mut f, pw) = self.mech.generalised_forces(&q, &v, &inp.disturbance);
+        let mut copper = [0.0; 2];
+        let mut gear_loss = 0.0;
+        let mut brake_loss = 0.0;
         for d in DriveId::ALL {
             let k = d.index();
             let (drive, input) = (&self.drives[k], &inp.drives[k]);
             let (i1, psi2) = (stator_current(y, d), rotor_flux(y, d));
-            let omega_m = drive.train.motor_speed(v[d.coordinate()]);
+            let c = d.coordinate();
+            let omega_m = drive.train.motor_speed(v[c]);
             let mut u = input.stage.voltage(i1);
             let mut rates = drive.machine.rates(i1, psi2, u, omega_m);
             if input.phase_a_open {
@@ -103,23 +105,26 @@ impl Model {
             dy[o + 2] = rates.dpsi2[0];
             dy[o + 3] = rates.dpsi2[1];
             let torque = drive.machine.torque(i1, psi2);
-            let t = drive.train.transmit(torque, omega_m, input.brake);
-            load[k] = t.load_torque;
-            drive_loss += t.loss;
-            copper += drive.machine.copper_loss(i1, psi2);
+            let t = drive.train.transmit(torque, omega_m, input.brake, f[c]);
+            f[c] += t.load_torque;
+            gear_loss += t.gear_loss;
+            brake_loss += t.brake_loss;
+            let [cs, cr] = drive.machine.copper_losses(i1, psi2);
+            copper[0] += cs;
+            copper[1] += cr;
             dy[idx::E_IN_SLEW + k] = InductionMachine::input_power(u, i1);
         }
-        let (a, pw) = self
-            .mech
-            .accelerations(&q, &v, load[0], load[1], &inp.disturbance);
+        let a = self.mech.solve_accelerations(&q, &f);
         for i in 0..DOF {
             dy[i] = v[i];
             dy[idx::RATE + i] = a[i];
         }
-        dy[idx::E_COPPER] = copper;
+        dy[idx::E_COPPER] = copper[0];
+        dy[idx::E_ROTOR_COPPER] = copper[1];
         dy[idx::E_DAMPING] = pw.damping;
         dy[idx::E_FRICTION] = pw.friction;
-        dy[idx::E_DRIVE] = drive_loss;
+        dy[idx::E_DRIVE] = gear_loss;
+        dy[idx::E_BRAKE] = brake_loss;
         dy[idx::E_EXTERNAL] = pw.external;
         dy
     }

@@ -9,7 +9,7 @@ use nalgebra::SVector;
 /// Number of mechanical degrees of freedom.
 pub const DOF: usize = 6;
 /// Length of the state vector.
-pub const N: usize = 27;
+pub const N: usize = 29;
 
 /// The plant state: plain `f64`s on the stack.
 pub type StateVector = SVector<f64, N>;
@@ -38,16 +38,20 @@ pub mod idx {
     pub const E_IN_SLEW: usize = 20;
     /// Electrical energy into the derricking motor [J].
     pub const E_IN_DERRICK: usize = 21;
-    /// Copper losses of both motors [J].
+    /// Stator copper losses of both motors [J] (rotor copper: [`E_ROTOR_COPPER`]).
     pub const E_COPPER: usize = 22;
     /// Rayleigh dissipation in the drive elasticities (b1, b3) [J].
     pub const E_DAMPING: usize = 23;
     /// Work of the slewing and trolley resistances [J].
     pub const E_FRICTION: usize = 24;
-    /// Gear and brake losses of both drives [J].
+    /// Gear losses of both drives [J] (brake: [`E_BRAKE`]).
     pub const E_DRIVE: usize = 25;
     /// Work done on the crane by external disturbances (wind) [J].
     pub const E_EXTERNAL: usize = 26;
+    /// Holding brake losses of both drives [J].
+    pub const E_BRAKE: usize = 27;
+    /// Rotor copper losses of both motors [J].
+    pub const E_ROTOR_COPPER: usize = 28;
 }
 
 /// Which of the two drives.

@@ -128,6 +128,7 @@ fn check_drive(c: &mut Check, prefix: &str, d: &DriveParams) {
         "efficiency-power-scale-w",
         d.efficiency_power_scale_w,
     );
+    c.non_negative(prefix, "rotor-inertia-kgm2", d.rotor_inertia_kgm2);
     c.non_negative(prefix, "brake-torque-nm", d.brake_torque_nm);
     c.positive(
         prefix,
@@ -246,6 +247,27 @@ pub fn validate(p: &PlantParams) -> Result<(), ParamError> {
     );
     check_drive(&mut c, "slewing-drive.", &p.slewing_drive);
     check_drive(&mut c, "derricking-drive.", &p.derricking_drive);
+    for (name, d, total) in [
+        (
+            "slewing-drive.",
+            &p.slewing_drive,
+            k.slewing_drive_inertia_kgm2,
+        ),
+        (
+            "derricking-drive.",
+            &p.derricking_drive,
+            k.derricking_drive_inertia_kgm2,
+        ),
+    ] {
+        // The rotor is part of the lumped drive inertia: the mechanism keeps a positive share.
+        let reduced = d.gear_ratio * d.gear_ratio * d.rotor_inertia_kgm2;
+        c.field(
+            format!("{name}rotor-inertia-kgm2"),
+            d.rotor_inertia_kgm2,
+            reduced < total,
+            "u²·J_r below the crane's drive inertia I1 (slewing) or I3 (derricking)",
+        );
+    }
     let g = &p.grid;
     c.within("grid.", "line-voltage-v", g.line_voltage_v, ranges::LINE_V);
     c.within("grid.", "frequency-hz", g.frequency_hz, ranges::GRID_HZ);

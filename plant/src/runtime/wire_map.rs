@@ -72,9 +72,9 @@ fn drive_info(
         voltage_limit_v: d.inverter.voltage_limit(),
         overcurrent_trip_a: d.inverter.overcurrent_trip_a,
         encoder_speed_window_s: d.encoder_speed_window_s,
-        // Elements the model does not have yet (rotor inertia is lumped into the mechanism's
-        // drive inertia, no DC-link dynamics, chopper, brake delays or switching): 0.
-        rotor_inertia_kgm2: 0.0,
+        rotor_inertia_kgm2: d.rotor_inertia_kgm2,
+        // Elements the model does not have yet (no DC-link dynamics, chopper, brake delays or
+        // switching): 0.
         grid_direction,
         carrier_frequency_hz: 0.0,
         dead_time_s: 0.0,
