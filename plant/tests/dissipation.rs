@@ -9,9 +9,11 @@ use crane_plant::model::{DriveId, InductionMachine, Plant, PlantParams, VoltageC
 use crane_plant::offline::GridSource;
 
 /// The dissipation accumulators and what they hold.
-const DISSIPATION: [(usize, &str); 6] = [
+const DISSIPATION: [(usize, &str); 8] = [
     (idx::E_COPPER, "stator copper"),
     (idx::E_ROTOR_COPPER, "rotor copper"),
+    (idx::E_IRON, "iron"),
+    (idx::E_WINDAGE, "friction and windage"),
     (idx::E_DAMPING, "Rayleigh damping b1, b3"),
     (idx::E_FRICTION, "slewing and trolley resistance"),
     (idx::E_DRIVE, "gear"),

@@ -14,12 +14,14 @@ fn offline(params: &PlantParams, duration_s: f64) -> crane_plant::offline::Offli
     simulate(params, &opts, |_| {}).expect("simulation runs")
 }
 
-/// Drives off (brakes without torque), no friction, no damping, lossless gears (the gear
+/// Drives off (brakes without torque), no friction, windage or damping, lossless gears (the gear
 /// also loses energy while the mechanism accelerates the rotor behind it).
 fn conservative_params() -> PlantParams {
     let mut p = PlantParams::default();
     p.slewing_drive.gear_efficiency = 1.0;
     p.derricking_drive.gear_efficiency = 1.0;
+    p.slewing_drive.motor.friction_windage_nms2_per_rad2 = 0.0;
+    p.derricking_drive.motor.friction_windage_nms2_per_rad2 = 0.0;
     p.crane.slewing_damping_nms_per_rad = 0.0;
     p.crane.rope_damping_ns_per_m = 0.0;
     p.resistance.slewing_torque_nm = 0.0;

@@ -1,6 +1,7 @@
-//! `crane-plant motor-fit`: T-circuit parameters from catalog data.
+//! `crane-plant motor-fit`: T-circuit parameters (with iron and friction/windage losses) from
+//! catalog data.
 
-use crane_plant::model::identification::{fit_motor, CatalogData};
+use crane_plant::model::identification::{fit_motor, CatalogData, Compared};
 
 /// Catalog data (defaults: MTH 112-6 of the paper, with the assumptions of docs/model.md).
 #[derive(Debug, clap::Args)]
@@ -32,18 +33,28 @@ pub struct Args {
     /// Rated torque [N·m]; default P / ω_n.
     #[arg(long)]
     rated_torque: Option<f64>,
+    /// Rated current, rms [A], compared with the fit; default P/(3·U·η·cos φ).
+    #[arg(long)]
+    rated_current: Option<f64>,
     /// Rated efficiency (0..1).
     #[arg(long, default_value_t = 0.75)]
     efficiency: f64,
     /// Rated power factor cos φ (0..1).
     #[arg(long, default_value_t = 0.70)]
     power_factor: f64,
-    /// Share of the rated losses that is not copper loss (0..1).
-    #[arg(long, default_value_t = 0.30)]
-    non_copper_loss_share: f64,
+    /// Share of the rated losses that is iron loss (0..1).
+    #[arg(long, default_value_t = 0.20)]
+    iron_loss_share: f64,
+    /// Share of the rated losses that is friction and windage (0..1).
+    #[arg(long, default_value_t = 0.10)]
+    friction_windage_share: f64,
     /// Print the result as TOML for a `[*-drive.motor]` table only.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "json")]
     toml: bool,
+    /// Print the fitted parameters and the rated point (catalog, model, residual per quantity)
+    /// as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
@@ -76,11 +87,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         rated_torque_nm: a.rated_torque.unwrap_or(0.0),
         efficiency: a.efficiency,
         power_factor: a.power_factor,
-        non_copper_loss_share: a.non_copper_loss_share,
+        iron_loss_share: a.iron_loss_share,
+        friction_windage_share: a.friction_windage_share,
+        rated_current_a: a.rated_current.unwrap_or(0.0),
     };
     let fit = fit_motor(&cat)?;
     if a.toml {
         print!("{}", toml::to_string_pretty(&fit.params)?);
+        return Ok(());
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&fit)?);
         return Ok(());
     }
     let p = &fit.params;
@@ -99,23 +116,33 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "  L12  = {:.5} H   (Xm  = {:.4} Ω)",
         p.mutual_inductance_h, fit.magnetising_reactance_ohm
     );
-    println!("check against the catalog:");
     println!(
-        "  rated torque   {:8.3} N·m  (catalog {:.3})",
-        fit.rated_torque_nm,
-        cat.rated_torque()
+        "  G_fe = {:.6} S   (iron loss at the terminals)",
+        p.iron_loss_conductance_s
     );
     println!(
-        "  breakdown      {:8.3} N·m  (catalog {:.3}) at slip {:.4}",
-        fit.breakdown_torque_nm,
-        cat.breakdown_torque(),
-        fit.breakdown_slip
+        "  k_fw = {:.4e} N·m·s²/rad²   (friction and windage)",
+        p.friction_windage_nms2_per_rad2
     );
+    let r = &fit.rated_point;
+    let row = |name: &str, unit: &str, c: &Compared| {
+        println!(
+            "  {name:<18} {:>10.4} {unit:<4} catalog {:>10.4}  residual {:+.2e}",
+            c.model, c.catalog, c.residual
+        );
+    };
+    println!("check against the catalog (rated point, shaft quantities):");
+    row("torque", "N·m", &r.torque_nm);
+    row("current", "A", &r.current_a);
+    row("efficiency", "", &r.efficiency);
+    row("power factor", "", &r.power_factor);
+    row("breakdown torque", "N·m", &r.breakdown_torque_nm);
+    row("output power", "W", &r.output_power_w);
+    let l = &fit.rated_losses_w;
     println!(
-        "  power factor   {:8.4}      (catalog {:.4})",
-        fit.rated_power_factor, cat.power_factor
+        "rated losses: stator copper {:.0} W, rotor copper {:.0} W, iron {:.0} W, friction and windage {:.0} W; breakdown slip {:.4}",
+        l.stator_copper, l.rotor_copper, l.iron, l.friction_windage, fit.breakdown_slip
     );
-    println!("  rated current  {:8.3} A rms", fit.rated_current_rms_a);
     println!("TOML for a [slewing-drive.motor] or [derricking-drive.motor] table:");
     print!("{}", toml::to_string_pretty(&fit.params)?);
     Ok(())

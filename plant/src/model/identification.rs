@@ -1,12 +1,16 @@
 //! Induction motor identification from catalog (nameplate) data.
 //!
-//! Unknowns: R1, R2', X = X1 = X2' (equal leakage split) and Xm of the T-equivalent circuit.
-//! Four conditions at the rated point and at breakdown, solved by damped Newton:
-//! 1. torque at rated slip equals rated torque (P_n / ω_n unless given),
-//! 2. breakdown torque (Thevenin form) equals M_max = λ·M_n,
-//! 3. power factor at rated slip equals cos φ_n,
-//! 4. copper losses at rated slip equal (1 − k)·(P_n/η_n − P_n), where k is the share of the
-//!    rated losses that is not copper loss (iron, friction and windage, stray load).
+//! Unknowns: R1, R2', X = X1 = X2' (equal leakage split) and Xm of the T-equivalent circuit;
+//! the iron-loss conductance G_fe (at the stator terminals) and the friction and windage
+//! coefficient k_fw follow from assumed shares of the rated losses L = P_n/η_n − P_n
+//! (3·U²·G_fe = share_fe·L, k_fw·ω_n³ = share_fw·L). Four conditions, solved by damped Newton:
+//! 1. shaft torque (electromagnetic minus friction and windage) at rated slip equals rated
+//!    torque (P_n / ω_n unless given),
+//! 2. breakdown torque at the shaft equals M_max = λ·M_n,
+//! 3. power factor at the terminals at rated slip equals cos φ_n,
+//! 4. efficiency at rated slip (shaft power / terminal power, iron loss included) equals η_n.
+//! The rated current I_n = P_n/(3·U·η_n·cos φ_n) then follows; all five catalog quantities are
+//! reported with their residuals ([`RatedPoint`]).
 //!
 //! See `docs/model.md` ("Motor identification") for the reasoning and the default assumptions.
 
@@ -38,14 +42,20 @@ pub struct CatalogData {
     pub efficiency: f64,
     /// Rated power factor cos φ_n (0..1).
     pub power_factor: f64,
-    /// Share of the rated losses that is not copper loss (iron, mechanical, stray), 0..1.
-    pub non_copper_loss_share: f64,
+    /// Share of the rated losses that is iron loss, 0..1 (modelled by G_fe).
+    pub iron_loss_share: f64,
+    /// Share of the rated losses that is friction and windage, 0..1 (modelled by k_fw).
+    pub friction_windage_share: f64,
+    /// Rated current, rms [A], only compared with the fit; if zero,
+    /// P_n/(3·U·η_n·cos φ_n) is used.
+    pub rated_current_a: f64,
 }
 
 impl CatalogData {
     /// The MTH 112-6 crane motor of the paper (4.5 kW, 910 rpm, 6 poles, 50 Hz, M_max 120 N·m)
     /// with the assumptions of `docs/model.md`: 380 V star, η = 0.75 and cos φ = 0.70 (from the
-    /// published catalog row of the same frame), 30 % of the losses not in the copper.
+    /// published catalog row of the same frame), 20 % of the losses iron loss, 10 % friction
+    /// and windage.
     pub fn mth_112_6() -> Self {
         Self {
             rated_power_w: 4500.0,
@@ -58,8 +68,29 @@ impl CatalogData {
             rated_torque_nm: 0.0,
             efficiency: 0.75,
             power_factor: 0.70,
-            non_copper_loss_share: 0.30,
+            iron_loss_share: 0.20,
+            friction_windage_share: 0.10,
+            rated_current_a: 0.0,
         }
+    }
+
+    /// Rated losses L = P_n/η_n − P_n [W].
+    pub fn rated_losses(&self) -> f64 {
+        self.rated_power_w / self.efficiency - self.rated_power_w
+    }
+
+    /// Rated current actually compared [A rms].
+    pub fn rated_current(&self) -> f64 {
+        if self.rated_current_a > 0.0 {
+            self.rated_current_a
+        } else {
+            self.rated_power_w / (3.0 * self.phase_voltage() * self.efficiency * self.power_factor)
+        }
+    }
+
+    /// Rated mechanical speed ω_n [rad/s].
+    pub fn rated_speed(&self) -> f64 {
+        self.rated_speed_rpm * PI / 30.0
     }
 
     /// Rated torque actually used by the fit [N·m].
@@ -67,7 +98,7 @@ impl CatalogData {
         if self.rated_torque_nm > 0.0 {
             self.rated_torque_nm
         } else {
-            self.rated_power_w / (self.rated_speed_rpm * PI / 30.0)
+            self.rated_power_w / self.rated_speed()
         }
     }
 
@@ -129,30 +160,78 @@ pub enum FitError {
     },
 }
 
+/// One catalog quantity beside the fitted model's value.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Compared {
+    /// The catalog's value (or the value derived from it, see [`CatalogData`]).
+    pub catalog: f64,
+    /// The fitted model's value.
+    pub model: f64,
+    /// (model − catalog) / catalog.
+    pub residual: f64,
+}
+
+impl Compared {
+    fn new(catalog: f64, model: f64) -> Self {
+        Self {
+            catalog,
+            model,
+            residual: (model - catalog) / catalog,
+        }
+    }
+}
+
+/// The fitted model at the catalog's rated point (and at breakdown).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RatedPoint {
+    /// Shaft torque at rated speed [N·m].
+    pub torque_nm: Compared,
+    /// Terminal current at rated speed, rms [A].
+    pub current_a: Compared,
+    /// Efficiency at rated speed (shaft power / electrical input power).
+    pub efficiency: Compared,
+    /// Power factor of the terminals at rated speed.
+    pub power_factor: Compared,
+    /// Breakdown (pull-out) torque at the shaft [N·m].
+    pub breakdown_torque_nm: Compared,
+    /// Shaft power at rated speed [W].
+    pub output_power_w: Compared,
+}
+
 /// Result of a fit: circuit parameters and how well they reproduce the catalog.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-#[serde(rename_all = "kebab-case")]
 pub struct MotorFit {
     /// The fitted parameters.
     pub params: MotorParams,
-    /// Reactances at rated frequency [Ω]: X1 (= X2') and Xm.
+    /// Leakage reactance at rated frequency X1 (= X2') [Ω].
     pub leakage_reactance_ohm: f64,
     /// Magnetising reactance [Ω].
     pub magnetising_reactance_ohm: f64,
-    /// Torque of the fitted circuit at rated slip [N·m].
-    pub rated_torque_nm: f64,
-    /// Breakdown torque of the fitted circuit [N·m].
-    pub breakdown_torque_nm: f64,
     /// Slip at breakdown.
     pub breakdown_slip: f64,
-    /// Stator current at rated slip, rms [A].
-    pub rated_current_rms_a: f64,
-    /// Power factor at rated slip.
-    pub rated_power_factor: f64,
+    /// Losses at the rated point [W]: stator copper, rotor copper, iron, friction and windage.
+    pub rated_losses_w: RatedLosses,
+    /// Each catalog quantity against the fitted model.
+    pub rated_point: RatedPoint,
+}
+
+/// Loss split of the fitted model at the rated point [W].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RatedLosses {
+    /// Stator copper (3·I1²·R1).
+    pub stator_copper: f64,
+    /// Rotor copper (slip × air-gap power).
+    pub rotor_copper: f64,
+    /// Iron (3·U²·G_fe).
+    pub iron: f64,
+    /// Friction and windage (k_fw·ω_n³).
+    pub friction_windage: f64,
 }
 
 fn params_from(x: [f64; 4], cat: &CatalogData) -> MotorParams {
     let w1 = cat.omega1();
+    let losses = cat.rated_losses();
+    let u = cat.phase_voltage();
     MotorParams {
         pole_pairs: cat.pole_pairs,
         stator_resistance_ohm: x[0],
@@ -160,24 +239,30 @@ fn params_from(x: [f64; 4], cat: &CatalogData) -> MotorParams {
         stator_leakage_inductance_h: x[2] / w1,
         rotor_leakage_inductance_h: x[2] / w1,
         mutual_inductance_h: x[3] / w1,
+        iron_loss_conductance_s: cat.iron_loss_share * losses / (3.0 * u * u),
+        friction_windage_nms2_per_rad2: cat.friction_windage_share * losses
+            / cat.rated_speed().powi(3),
     }
+}
+
+/// Shaft breakdown torque: the electromagnetic one (Thevenin) minus friction and windage at the
+/// breakdown slip.
+fn shaft_breakdown(m: &InductionMachine, cat: &CatalogData) -> (f64, f64) {
+    let (mmax, sk) = m.breakdown(cat.phase_voltage(), cat.omega1());
+    let w = (1.0 - sk) * cat.omega1() / m.p;
+    (mmax - m.friction_windage_torque(w), sk)
 }
 
 /// Relative residuals of the four fit conditions.
 fn residuals(x: [f64; 4], cat: &CatalogData) -> [f64; 4] {
     let m = InductionMachine::new(&params_from(x, cat));
-    let (u, w1, s) = (cat.phase_voltage(), cat.omega1(), cat.rated_slip());
-    let ss = m.steady_state(u, w1, s);
-    let (mmax, _) = m.breakdown(u, w1);
-    let i1 = ss.stator_current_rms_a;
-    let omega0 = w1 / m.p;
-    let copper = 3.0 * i1 * i1 * x[0] + s * ss.torque_nm * omega0;
-    let losses = cat.rated_power_w / cat.efficiency - cat.rated_power_w;
+    let ss = m.steady_state(cat.phase_voltage(), cat.omega1(), cat.rated_slip());
+    let (mmax, _) = shaft_breakdown(&m, cat);
     [
-        ss.torque_nm / cat.rated_torque() - 1.0,
+        ss.shaft_torque_nm / cat.rated_torque() - 1.0,
         mmax / cat.breakdown_torque() - 1.0,
         ss.power_factor - cat.power_factor,
-        copper / ((1.0 - cat.non_copper_loss_share) * losses) - 1.0,
+        ss.efficiency - cat.efficiency,
     ]
 }
 
@@ -219,11 +304,27 @@ fn check(cat: &CatalogData) -> Result<(), FitError> {
             return bad(field, value, "strictly between 0 and 1");
         }
     }
-    if !(cat.non_copper_loss_share >= 0.0 && cat.non_copper_loss_share < 1.0) {
+    for (field, value) in [
+        ("iron-loss-share", cat.iron_loss_share),
+        ("friction-windage-share", cat.friction_windage_share),
+    ] {
+        if !(0.0..1.0).contains(&value) {
+            return bad(field, value, "in [0, 1)");
+        }
+    }
+    let shares = cat.iron_loss_share + cat.friction_windage_share;
+    if !(shares < 0.9) {
         return bad(
-            "non-copper-loss-share",
-            cat.non_copper_loss_share,
-            "in [0, 1)",
+            "iron-loss-share",
+            shares,
+            "iron plus friction-windage share below 0.9 (the rest is copper loss)",
+        );
+    }
+    if !(cat.rated_current_a.is_finite() && cat.rated_current_a >= 0.0) {
+        return bad(
+            "rated-current-a",
+            cat.rated_current_a,
+            "0 (derived) or a current",
         );
     }
     // NaN-safe: refused unless the comparison holds.
@@ -303,17 +404,30 @@ pub fn fit_motor(cat: &CatalogData) -> Result<MotorFit, FitError> {
 fn summarise(x: [f64; 4], cat: &CatalogData) -> MotorFit {
     let params = params_from(x, cat);
     let m = InductionMachine::new(&params);
-    let ss = m.steady_state(cat.phase_voltage(), cat.omega1(), cat.rated_slip());
-    let (mmax, sk) = m.breakdown(cat.phase_voltage(), cat.omega1());
+    let (u, w1, s) = (cat.phase_voltage(), cat.omega1(), cat.rated_slip());
+    let ss = m.steady_state(u, w1, s);
+    let (mmax, sk) = shaft_breakdown(&m, cat);
+    let wn = (1.0 - s) * w1 / m.p;
+    let i_winding = m.steady_state_winding_current(u, w1, s);
     MotorFit {
         params,
         leakage_reactance_ohm: x[2],
         magnetising_reactance_ohm: x[3],
-        rated_torque_nm: ss.torque_nm,
-        breakdown_torque_nm: mmax,
         breakdown_slip: sk,
-        rated_current_rms_a: ss.stator_current_rms_a,
-        rated_power_factor: ss.power_factor,
+        rated_losses_w: RatedLosses {
+            stator_copper: 3.0 * i_winding * i_winding * m.r1,
+            rotor_copper: s * ss.torque_nm * w1 / m.p,
+            iron: 3.0 * u * u * params.iron_loss_conductance_s,
+            friction_windage: m.friction_windage_torque(wn) * wn,
+        },
+        rated_point: RatedPoint {
+            torque_nm: Compared::new(cat.rated_torque(), ss.shaft_torque_nm),
+            current_a: Compared::new(cat.rated_current(), ss.stator_current_rms_a),
+            efficiency: Compared::new(cat.efficiency, ss.efficiency),
+            power_factor: Compared::new(cat.power_factor, ss.power_factor),
+            breakdown_torque_nm: Compared::new(cat.breakdown_torque(), mmax),
+            output_power_w: Compared::new(cat.rated_power_w, ss.shaft_torque_nm * wn),
+        },
     }
 }
 

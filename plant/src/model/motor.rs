@@ -33,6 +33,14 @@ pub struct MotorParams {
     pub rotor_leakage_inductance_h: f64,
     /// Magnetising (mutual) inductance L12 [H].
     pub mutual_inductance_h: f64,
+    /// Iron-loss conductance G_fe per phase, at the stator terminals [S] (0: no iron loss):
+    /// iron loss (3/2)·G_fe·|u|², drawn from the supply in addition to the winding current.
+    #[serde(default)]
+    pub iron_loss_conductance_s: f64,
+    /// Friction and windage coefficient k_fw [N·m·s²/rad²] (0: none): a torque
+    /// k_fw·ω_m·|ω_m| against the rotor's motion, loss k_fw·|ω_m|³ (fan law).
+    #[serde(default)]
+    pub friction_windage_nms2_per_rad2: f64,
 }
 
 /// Precomputed coefficients of one machine: what the derivative function needs, nothing else.
@@ -54,6 +62,10 @@ pub struct InductionMachine {
     pub sigma_l1: f64,
     /// Rotor coupling factor k_r = L12 / L2.
     pub kr: f64,
+    /// Iron-loss conductance G_fe [S].
+    pub g_fe: f64,
+    /// Friction and windage coefficient k_fw [N·m·s²/rad²].
+    pub k_fw: f64,
     /// 1 / L2 [1/H], precomputed.
     inv_l2: f64,
     /// 1 / (σ·L1) [1/H], precomputed.
@@ -96,6 +108,8 @@ impl InductionMachine {
             l12,
             sigma_l1,
             kr: l12 / l2,
+            g_fe: m.iron_loss_conductance_s,
+            k_fw: m.friction_windage_nms2_per_rad2,
             inv_l2: 1.0 / l2,
             inv_sigma_l1: 1.0 / sigma_l1,
         }
@@ -134,10 +148,23 @@ impl InductionMachine {
         1.5 * self.p * self.kr * (psi2[0] * i1[1] - psi2[1] * i1[0])
     }
 
-    /// Electrical input power [W] of the three phases: (3/2)·u·i.
+    /// Electrical input power [W] of the three phases: (3/2)·u·(i1 + G_fe·u), winding plus
+    /// iron-loss current.
     #[inline(always)]
-    pub fn input_power(u: Ab, i1: Ab) -> f64 {
-        1.5 * dot(u, i1)
+    pub fn input_power(&self, u: Ab, i1: Ab) -> f64 {
+        1.5 * dot(u, i1) + self.iron_loss(u)
+    }
+
+    /// Iron loss [W]: (3/2)·G_fe·|u|².
+    #[inline(always)]
+    pub fn iron_loss(&self, u: Ab) -> f64 {
+        1.5 * self.g_fe * dot(u, u)
+    }
+
+    /// Friction and windage torque against the rotor [N·m]: k_fw·ω_m·|ω_m|.
+    #[inline(always)]
+    pub fn friction_windage_torque(&self, omega_m: f64) -> f64 {
+        self.k_fw * omega_m * omega_m.abs()
     }
 
     /// Copper losses [W] of stator and rotor: (3/2)·R1|i1|² and (3/2)·R2|i2|².
@@ -164,12 +191,16 @@ impl InductionMachine {
 pub struct SteadyState {
     /// Electromagnetic torque [N·m].
     pub torque_nm: f64,
-    /// Stator current, rms [A].
+    /// Shaft torque: electromagnetic minus friction and windage [N·m].
+    pub shaft_torque_nm: f64,
+    /// Terminal (line) current, winding plus iron-loss branch, rms [A].
     pub stator_current_rms_a: f64,
     /// Power factor cos φ of the stator terminals.
     pub power_factor: f64,
-    /// Electrical input power [W] of the three phases.
+    /// Electrical input power [W] of the three phases (iron loss included).
     pub input_power_w: f64,
+    /// Shaft power / input power.
+    pub efficiency: f64,
 }
 
 /// Complex numbers for the circuit calculations (no external dependency needed for this much).
@@ -209,13 +240,31 @@ impl InductionMachine {
         let i2 = i1.mul(zm).div(z2.add(zm));
         let omega0 = omega1 / self.p;
         let i2a = i2.abs();
-        let power_factor = z.0 / z.abs();
+        // Iron-loss branch at the terminals, in phase with the voltage.
+        let line = i1.add(C(self.g_fe * u_phase_rms, 0.0));
+        let power_factor = line.0 / line.abs();
+        let torque_nm = 3.0 * i2a * i2a * self.r2 / (s * omega0);
+        let omega_m = (1.0 - s) * omega0;
+        let shaft_torque_nm = torque_nm - self.friction_windage_torque(omega_m);
+        let input_power_w = 3.0 * u_phase_rms * line.0;
         SteadyState {
-            torque_nm: 3.0 * i2a * i2a * self.r2 / (s * omega0),
-            stator_current_rms_a: i1.abs(),
+            torque_nm,
+            shaft_torque_nm,
+            stator_current_rms_a: line.abs(),
             power_factor,
-            input_power_w: 3.0 * u_phase_rms * i1.abs() * power_factor,
+            input_power_w,
+            efficiency: shaft_torque_nm * omega_m / input_power_w,
         }
+    }
+
+    /// Winding (not line) current of the T-circuit steady state, rms [A].
+    pub fn steady_state_winding_current(&self, u_phase_rms: f64, omega1: f64, s: f64) -> f64 {
+        let x1 = omega1 * (self.l1 - self.l12);
+        let x2 = omega1 * (self.l2 - self.l12);
+        let z2 = C(self.r2 / s, x2);
+        let zm = C(0.0, omega1 * self.l12);
+        let z = C(self.r1, x1).add(z2.mul(zm).div(z2.add(zm)));
+        C(u_phase_rms, 0.0).div(z).abs()
     }
 
     /// Breakdown (pull-out) torque [N·m] and the slip at which it occurs, from the Thevenin

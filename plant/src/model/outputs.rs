@@ -2,7 +2,7 @@
 //! knows, and the energy balance.
 
 use super::mechanics::{sway_along_boom, sway_perpendicular, sway_total};
-use super::motor::{Ab, InductionMachine};
+use super::motor::Ab;
 use super::plant::Plant;
 use super::state::{idx, rotor_flux, stator_current, DriveId, DOF};
 
@@ -90,7 +90,7 @@ impl Plant {
             rotor_flux: psi2,
             voltage: u,
             torque_nm: drive.machine.torque(i1, psi2),
-            power_w: InductionMachine::input_power(u, i1),
+            power_w: drive.machine.input_power(u, i1),
             rotor_angle_rad: drive.train.ratio * y[c],
             rotor_speed_rad_s: drive.train.ratio * y[idx::RATE + c],
         }
@@ -127,6 +127,8 @@ impl Plant {
             + acc(idx::E_DRIVE)
             + acc(idx::E_BRAKE)
             + acc(idx::E_ROTOR_COPPER)
+            + acc(idx::E_IRON)
+            + acc(idx::E_WINDAGE)
             + self.jump_dissipated_j;
         let model = self.model();
         let stored_change_j = model.stored_energy(y) - model.stored_energy(y0);

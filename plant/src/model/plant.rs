@@ -86,6 +86,8 @@ impl Model {
         let mut copper = [0.0; 2];
         let mut gear_loss = 0.0;
         let mut brake_loss = 0.0;
+        let mut iron = 0.0;
+        let mut windage = 0.0;
         for d in DriveId::ALL {
             let k = d.index();
             let (drive, input) = (&self.drives[k], &inp.drives[k]);
@@ -105,14 +107,19 @@ impl Model {
             dy[o + 2] = rates.dpsi2[0];
             dy[o + 3] = rates.dpsi2[1];
             let torque = drive.machine.torque(i1, psi2);
-            let t = drive.train.transmit(torque, omega_m, input.brake, f[c]);
+            let m_fw = drive.machine.friction_windage_torque(omega_m);
+            windage += m_fw * omega_m;
+            let t = drive
+                .train
+                .transmit(torque - m_fw, omega_m, input.brake, f[c]);
             f[c] += t.load_torque;
             gear_loss += t.gear_loss;
             brake_loss += t.brake_loss;
             let [cs, cr] = drive.machine.copper_losses(i1, psi2);
             copper[0] += cs;
             copper[1] += cr;
-            dy[idx::E_IN_SLEW + k] = InductionMachine::input_power(u, i1);
+            iron += drive.machine.iron_loss(u);
+            dy[idx::E_IN_SLEW + k] = drive.machine.input_power(u, i1);
         }
         let a = self.mech.solve_accelerations(&q, &f);
         for i in 0..DOF {
@@ -125,6 +132,8 @@ impl Model {
         dy[idx::E_FRICTION] = pw.friction;
         dy[idx::E_DRIVE] = gear_loss;
         dy[idx::E_BRAKE] = brake_loss;
+        dy[idx::E_IRON] = iron;
+        dy[idx::E_WINDAGE] = windage;
         dy[idx::E_EXTERNAL] = pw.external;
         dy
     }

@@ -9,7 +9,7 @@ use nalgebra::SVector;
 /// Number of mechanical degrees of freedom.
 pub const DOF: usize = 6;
 /// Length of the state vector.
-pub const N: usize = 29;
+pub const N: usize = 31;
 
 /// The plant state: plain `f64`s on the stack.
 pub type StateVector = SVector<f64, N>;
@@ -52,6 +52,10 @@ pub mod idx {
     pub const E_BRAKE: usize = 27;
     /// Rotor copper losses of both motors [J].
     pub const E_ROTOR_COPPER: usize = 28;
+    /// Iron losses of both motors [J].
+    pub const E_IRON: usize = 29;
+    /// Friction and windage losses of both motors [J].
+    pub const E_WINDAGE: usize = 30;
 }
 
 /// Which of the two drives.

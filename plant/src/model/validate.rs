@@ -145,6 +145,12 @@ fn check_drive(c: &mut Check, prefix: &str, d: &DriveParams) {
         "an integer >= 1",
     );
     c.positive(&mp, "stator-resistance-ohm", m.stator_resistance_ohm);
+    c.non_negative(&mp, "iron-loss-conductance-s", m.iron_loss_conductance_s);
+    c.non_negative(
+        &mp,
+        "friction-windage-nms2-per-rad2",
+        m.friction_windage_nms2_per_rad2,
+    );
     c.positive(&mp, "rotor-resistance-ohm", m.rotor_resistance_ohm);
     c.positive(
         &mp,
