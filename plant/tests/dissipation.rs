@@ -6,7 +6,7 @@
 
 use crane_plant::model::idx;
 use crane_plant::model::{DriveId, InductionMachine, Plant, PlantParams, VoltageCommand};
-use crane_plant::offline::GridSource;
+use crane_plant::offline::{simulate, GridSource, OfflineOptions};
 
 /// The dissipation accumulators and what they hold.
 const DISSIPATION: [(usize, &str); 8] = [
@@ -117,10 +117,14 @@ fn resistance_work_is_the_papers_m2_and_w_times_the_distance() {
     // Over the paper's scenario slewing and trolley travel never reverse: the resistances'
     // work is M2·Δφ + W·Δz with the paper's M2 = 20100 N·m, W = 5500 N (the regularisation's
     // creep near rest adds < 0.1 %).
-    let p = PlantParams::default();
-    let mut plant = Plant::new(&p).unwrap();
-    let grid = GridSource::new(&p.grid);
-    run_checked(&mut plant, 20.0, |t| grid.commands(t));
+    let opts = OfflineOptions {
+        duration_s: 20.0,
+        trace: None,
+        trace_every: 1,
+    };
+    let plant = simulate(&PlantParams::default(), &opts, |_| {})
+        .expect("simulation runs")
+        .plant;
     let (y, y0) = (plant.state(), plant.initial_state());
     let analytic = 20_100.0 * (y[idx::PHI] - y0[idx::PHI]) + 5500.0 * (y[idx::Z] - y0[idx::Z]);
     let work = y[idx::E_FRICTION] - y0[idx::E_FRICTION];
