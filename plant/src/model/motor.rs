@@ -33,6 +33,14 @@ pub struct MotorParams {
     pub rotor_leakage_inductance_h: f64,
     /// Magnetising (mutual) inductance L12 [H].
     pub mutual_inductance_h: f64,
+    /// Iron-loss conductance G_fe per phase, at the stator terminals [S] (0: no iron loss):
+    /// iron loss (3/2)·G_fe·|u|², drawn from the supply in addition to the winding current.
+    #[serde(default)]
+    pub iron_loss_conductance_s: f64,
+    /// Friction and windage coefficient k_fw [N·m·s²/rad²] (0: none): a torque
+    /// k_fw·ω_m·|ω_m| against the rotor's motion, loss k_fw·|ω_m|³ (fan law).
+    #[serde(default)]
+    pub friction_windage_nms2_per_rad2: f64,
 }
 
 /// Precomputed coefficients of one machine: what the derivative function needs, nothing else.
@@ -54,6 +62,14 @@ pub struct InductionMachine {
     pub sigma_l1: f64,
     /// Rotor coupling factor k_r = L12 / L2.
     pub kr: f64,
+    /// Iron-loss conductance G_fe [S].
+    pub g_fe: f64,
+    /// Friction and windage coefficient k_fw [N·m·s²/rad²].
+    pub k_fw: f64,
+    /// 1 / L2 [1/H], precomputed.
+    inv_l2: f64,
+    /// 1 / (σ·L1) [1/H], precomputed.
+    inv_sigma_l1: f64,
 }
 
 /// Time derivatives of one machine's electrical states.
@@ -82,6 +98,7 @@ impl InductionMachine {
         let l12 = m.mutual_inductance_h;
         let l1 = m.stator_leakage_inductance_h + l12;
         let l2 = m.rotor_leakage_inductance_h + l12;
+        let sigma_l1 = l1 - l12 * l12 / l2;
         Self {
             p: f64::from(m.pole_pairs),
             r1: m.stator_resistance_ohm,
@@ -89,8 +106,12 @@ impl InductionMachine {
             l1,
             l2,
             l12,
-            sigma_l1: l1 - l12 * l12 / l2,
+            sigma_l1,
             kr: l12 / l2,
+            g_fe: m.iron_loss_conductance_s,
+            k_fw: m.friction_windage_nms2_per_rad2,
+            inv_l2: 1.0 / l2,
+            inv_sigma_l1: 1.0 / sigma_l1,
         }
     }
 
@@ -98,8 +119,8 @@ impl InductionMachine {
     #[inline(always)]
     pub fn rotor_current(&self, i1: Ab, psi2: Ab) -> Ab {
         [
-            (psi2[0] - self.l12 * i1[0]) / self.l2,
-            (psi2[1] - self.l12 * i1[1]) / self.l2,
+            (psi2[0] - self.l12 * i1[0]) * self.inv_l2,
+            (psi2[1] - self.l12 * i1[1]) * self.inv_l2,
         ]
     }
 
@@ -115,8 +136,8 @@ impl InductionMachine {
             -self.r2 * i2[1] + w * jpsi[1],
         ];
         let di1 = [
-            (u[0] - self.r1 * i1[0] - self.kr * dpsi2[0]) / self.sigma_l1,
-            (u[1] - self.r1 * i1[1] - self.kr * dpsi2[1]) / self.sigma_l1,
+            (u[0] - self.r1 * i1[0] - self.kr * dpsi2[0]) * self.inv_sigma_l1,
+            (u[1] - self.r1 * i1[1] - self.kr * dpsi2[1]) * self.inv_sigma_l1,
         ];
         MotorRates { di1, dpsi2 }
     }
@@ -127,17 +148,30 @@ impl InductionMachine {
         1.5 * self.p * self.kr * (psi2[0] * i1[1] - psi2[1] * i1[0])
     }
 
-    /// Electrical input power [W] of the three phases: (3/2)·u·i.
+    /// Electrical input power [W] of the three phases: (3/2)·u·(i1 + G_fe·u), winding plus
+    /// iron-loss current.
     #[inline(always)]
-    pub fn input_power(u: Ab, i1: Ab) -> f64 {
-        1.5 * dot(u, i1)
+    pub fn input_power(&self, u: Ab, i1: Ab) -> f64 {
+        1.5 * dot(u, i1) + self.iron_loss(u)
     }
 
-    /// Copper losses [W] of stator and rotor: (3/2)(R1|i1|² + R2|i2|²).
+    /// Iron loss [W]: (3/2)·G_fe·|u|².
     #[inline(always)]
-    pub fn copper_loss(&self, i1: Ab, psi2: Ab) -> f64 {
+    pub fn iron_loss(&self, u: Ab) -> f64 {
+        1.5 * self.g_fe * dot(u, u)
+    }
+
+    /// Friction and windage torque against the rotor [N·m]: k_fw·ω_m·|ω_m|.
+    #[inline(always)]
+    pub fn friction_windage_torque(&self, omega_m: f64) -> f64 {
+        self.k_fw * omega_m * omega_m.abs()
+    }
+
+    /// Copper losses [W] of stator and rotor: (3/2)·R1|i1|² and (3/2)·R2|i2|².
+    #[inline(always)]
+    pub fn copper_losses(&self, i1: Ab, psi2: Ab) -> [f64; 2] {
         let i2 = self.rotor_current(i1, psi2);
-        1.5 * (self.r1 * dot(i1, i1) + self.r2 * dot(i2, i2))
+        [1.5 * self.r1 * dot(i1, i1), 1.5 * self.r2 * dot(i2, i2)]
     }
 
     /// Stored magnetic energy [J]: (3/4)(ψ1·i1 + ψ2·i2).
@@ -157,12 +191,16 @@ impl InductionMachine {
 pub struct SteadyState {
     /// Electromagnetic torque [N·m].
     pub torque_nm: f64,
-    /// Stator current, rms [A].
+    /// Shaft torque: electromagnetic minus friction and windage [N·m].
+    pub shaft_torque_nm: f64,
+    /// Terminal (line) current, winding plus iron-loss branch, rms [A].
     pub stator_current_rms_a: f64,
     /// Power factor cos φ of the stator terminals.
     pub power_factor: f64,
-    /// Electrical input power [W] of the three phases.
+    /// Electrical input power [W] of the three phases (iron loss included).
     pub input_power_w: f64,
+    /// Shaft power / input power.
+    pub efficiency: f64,
 }
 
 /// Complex numbers for the circuit calculations (no external dependency needed for this much).
@@ -202,13 +240,31 @@ impl InductionMachine {
         let i2 = i1.mul(zm).div(z2.add(zm));
         let omega0 = omega1 / self.p;
         let i2a = i2.abs();
-        let power_factor = z.0 / z.abs();
+        // Iron-loss branch at the terminals, in phase with the voltage.
+        let line = i1.add(C(self.g_fe * u_phase_rms, 0.0));
+        let power_factor = line.0 / line.abs();
+        let torque_nm = 3.0 * i2a * i2a * self.r2 / (s * omega0);
+        let omega_m = (1.0 - s) * omega0;
+        let shaft_torque_nm = torque_nm - self.friction_windage_torque(omega_m);
+        let input_power_w = 3.0 * u_phase_rms * line.0;
         SteadyState {
-            torque_nm: 3.0 * i2a * i2a * self.r2 / (s * omega0),
-            stator_current_rms_a: i1.abs(),
+            torque_nm,
+            shaft_torque_nm,
+            stator_current_rms_a: line.abs(),
             power_factor,
-            input_power_w: 3.0 * u_phase_rms * i1.abs() * power_factor,
+            input_power_w,
+            efficiency: shaft_torque_nm * omega_m / input_power_w,
         }
+    }
+
+    /// Winding (not line) current of the T-circuit steady state, rms [A].
+    pub fn steady_state_winding_current(&self, u_phase_rms: f64, omega1: f64, s: f64) -> f64 {
+        let x1 = omega1 * (self.l1 - self.l12);
+        let x2 = omega1 * (self.l2 - self.l12);
+        let z2 = C(self.r2 / s, x2);
+        let zm = C(0.0, omega1 * self.l12);
+        let z = C(self.r1, x1).add(z2.mul(zm).div(z2.add(zm)));
+        C(u_phase_rms, 0.0).div(z).abs()
     }
 
     /// Breakdown (pull-out) torque [N·m] and the slip at which it occurs, from the Thevenin
