@@ -46,7 +46,7 @@ fn a_row() -> crane_plant::trace::TraceRow {
 
 #[test]
 fn columns_are_declared_once_and_in_row_order() {
-    assert_eq!(COLUMNS.len(), 46);
+    assert_eq!(COLUMNS.len(), 53);
     assert_eq!(COLUMNS[index::TIME], col::TIME);
     assert_eq!(COLUMNS[index::DERRICK_SPEED], col::DERRICK_SPEED);
     assert_eq!(COLUMNS[index::DERRICK_INJECTED], "derrick_injected[-]");

@@ -33,6 +33,8 @@ fn status_name(d: &DriveState) -> &'static str {
         (_, fault::OVERCURRENT) => "TRIPPED: over-current",
         (_, fault::COMMAND_TIMEOUT) => "TRIPPED: command timeout",
         (_, fault::LIMIT_SWITCH) => "TRIPPED: travel limit switch",
+        (_, fault::OVERVOLTAGE) => "TRIPPED: DC-link over-voltage",
+        (_, fault::UNDERVOLTAGE) => "TRIPPED: DC-link under-voltage",
         _ => "TRIPPED",
     }
 }

@@ -90,6 +90,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "energy: input {:.1} J, stored change {:.1} J, dissipated {:.1} J, residual {:.2e} (relative)",
         e.input_j, e.stored_change_j, e.dissipated_j, e.residual_rel
     );
+    println!(
+        "  of which: motors {:.1} J in, chopper {:.1} J, diodes {:.1} J, supply line {:.1} J",
+        e.motor_input_j, e.chopper_j, e.diode_j, e.line_j
+    );
     if let (Some(p), Some(t)) = (&trace_path, &result.trace) {
         println!("trace: {} rows -> {}", t.rows, p.display());
     }

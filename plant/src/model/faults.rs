@@ -1,5 +1,5 @@
 //! Faults that change the plant itself (the sensor faults live with the sensors): a load
-//! picked up or dropped, a lost inverter phase, a DC-link sag. Discontinuous changes keep the
+//! picked up or dropped, a lost inverter phase, a supply sag on a DC link. Discontinuous changes keep the
 //! energy balance closed by booking their energy jump.
 
 use super::plant::Plant;
@@ -36,12 +36,15 @@ impl Plant {
         self.inverters[d.index()].set_phase_a_open(open);
     }
 
-    /// Change a drive's DC-link voltage [V] (finite, > 0).
+    /// A supply sag (or its recovery) on a drive's DC link: the link is set to `v` [V]
+    /// (finite, > 0) at once and the rectifier's source to the value that holds it there at
+    /// no load; the capacitor's energy change is booked as external work. With a shared link
+    /// both drives see it.
     pub fn set_dc_link_voltage(&mut self, d: DriveId, v: f64) -> bool {
         if !(v.is_finite() && v > 0.0) {
             return false;
         }
-        self.inverters[d.index()].set_dc_link_voltage(v);
+        self.force_dc_link(d, v);
         true
     }
 

@@ -1,7 +1,8 @@
 //! Average-value inverter stage of one drive: a voltage reference is sampled once per control
-//! period, checked, limited to what the DC link can apply (|u| ≤ U_dc/√3) and held
-//! (zero-order hold) until the next period; optionally one period late. Faults latch like a
-//! real drive's.
+//! period, checked, limited to what the DC link can apply (|u| ≤ u_dc/√3 at the link voltage
+//! of the sampling instant) and held (zero-order hold) until the next period; optionally one
+//! period late. Faults latch like a real drive's. With its gates off the stage is a diode
+//! bridge (`diode_bridge.rs`).
 
 use super::motor::Ab;
 use super::params::InverterParams;
@@ -41,16 +42,33 @@ pub enum Fault {
     /// The trolley ran onto a travel limit switch (latched until a fault reset; afterwards the
     /// drive may move away from the limit, not further onto it).
     LimitSwitch,
+    /// DC-link voltage above the over-voltage trip level (latched until a fault reset).
+    Overvoltage,
+    /// DC-link voltage below the under-voltage trip level while running (latched until a
+    /// fault reset).
+    Undervoltage,
+}
+
+impl Fault {
+    /// Whether the fault stays until a fault reset.
+    pub fn latched(self) -> bool {
+        match self {
+            Fault::Overcurrent | Fault::LimitSwitch | Fault::Overvoltage | Fault::Undervoltage => {
+                true
+            }
+            Fault::None | Fault::CommandTimeout => false,
+        }
+    }
 }
 
 /// Operating state of the inverter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum InverterStatus {
-    /// Switched off (disabled, or no controller yet): brake engaged, current decaying.
+    /// Switched off (disabled, or no controller yet): gates off, brake engaging.
     Off,
-    /// Modulating the held voltage; brake released.
+    /// Modulating the held voltage; brake releasing or released.
     Running,
-    /// Switched off by a fault: brake engaged.
+    /// Switched off by a fault: gates off, brake engaging.
     Tripped,
 }
 
@@ -60,7 +78,6 @@ pub struct InverterStage {
     limit: f64,
     delay: bool,
     trip_current: f64,
-    off_resistance: f64,
     held: VoltageCommand,
     delayed: (VoltageCommand, bool),
     fault: Fault,
@@ -76,7 +93,6 @@ impl InverterStage {
             limit: p.voltage_limit(),
             delay: p.one_period_delay,
             trip_current: p.overcurrent_trip_a,
-            off_resistance: p.off_state_resistance_ohm,
             held: VoltageCommand::default(),
             delayed: (VoltageCommand::default(), false),
             fault: Fault::None,
@@ -91,24 +107,18 @@ impl InverterStage {
         self.limit
     }
 
-    /// DC-link voltage [V].
+    /// DC-link voltage the limit was last set from [V].
     pub fn dc_link_voltage(&self) -> f64 {
         self.dc_link
     }
 
-    /// Change the DC-link voltage (a sag, or its recovery): the voltage limit follows from the
-    /// next command on, and the held voltage is limited at once.
-    pub fn set_dc_link_voltage(&mut self, v: f64) {
+    /// Take the DC-link voltage `v` [V] measured at the start of a control period: the
+    /// voltage limit u_dc/√3 of the next command follows it. (Within the period the model
+    /// limits the applied voltage to the actual link voltage.)
+    #[inline(always)]
+    pub fn follow_dc_link(&mut self, v: f64) {
         self.dc_link = v;
-        self.limit = v / 3f64.sqrt();
-        let limit = self.limit;
-        for cmd in [&mut self.held, &mut self.delayed.0] {
-            let [ua, ub] = cmd.voltage;
-            let mag = ua.hypot(ub);
-            if mag > limit {
-                cmd.voltage = [ua * limit / mag, ub * limit / mag];
-            }
-        }
+        self.limit = v.max(0.0) / 3f64.sqrt();
     }
 
     /// Whether inverter phase a is open (a lost phase).
@@ -161,12 +171,18 @@ impl InverterStage {
 
     fn take(&mut self, cmd: VoltageCommand) {
         match self.fault {
-            Fault::Overcurrent | Fault::LimitSwitch if !cmd.enable && cmd.fault_reset => {
+            Fault::Overcurrent | Fault::LimitSwitch | Fault::Overvoltage | Fault::Undervoltage
+                if !cmd.enable && cmd.fault_reset =>
+            {
                 self.fault = Fault::None
             }
             Fault::CommandTimeout => self.fault = Fault::None,
             // Latched until a reset; nothing to clear without a fault.
-            Fault::Overcurrent | Fault::LimitSwitch | Fault::None => {}
+            Fault::Overcurrent
+            | Fault::LimitSwitch
+            | Fault::Overvoltage
+            | Fault::Undervoltage
+            | Fault::None => {}
         }
         self.held = cmd;
     }
@@ -174,7 +190,7 @@ impl InverterStage {
     /// Switch off with a fault (e.g. command timeout from the server). A command waiting in
     /// the one-period delay is dropped: it belongs to the time before the trip.
     pub fn trip(&mut self, fault: Fault) {
-        if !matches!(self.fault, Fault::Overcurrent | Fault::LimitSwitch) {
+        if !self.fault.latched() {
             self.fault = fault;
         }
         self.delayed = (VoltageCommand::default(), false);
@@ -213,22 +229,19 @@ impl InverterStage {
         self.clamped
     }
 
-    /// Whether the holding brake is engaged (the inverter is not running).
+    /// Whether the brake is commanded closed (the inverter is not running); the brake itself
+    /// follows after its delay (`Plant::brake_state`).
     pub fn brake_engaged(&self) -> bool {
         self.status() != InverterStatus::Running
     }
 
-    /// The voltage the stage applies over the current step, as a function of the stator current
-    /// (it depends on the current only while switched off).
+    /// What the stage applies over the current step.
     #[inline(always)]
     pub fn output(&self) -> StageOutput {
         if self.status() == InverterStatus::Running {
             StageOutput::Voltage(self.held.voltage)
         } else {
-            StageOutput::Off {
-                resistance: self.off_resistance,
-                limit: self.limit,
-            }
+            StageOutput::Off
         }
     }
 }
@@ -236,34 +249,36 @@ impl InverterStage {
 /// What the stage applies to the stator terminals during a step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StageOutput {
-    /// A held voltage vector [V].
+    /// A held voltage vector [V], limited to the actual link voltage's u_dc/√3.
     Voltage(Ab),
-    /// Switched off: freewheeling into the DC link, modelled as u = −R_off·i1 limited to the
-    /// DC-link voltage.
-    Off {
-        /// R_off [Ω].
-        resistance: f64,
-        /// |u| limit [V].
-        limit: f64,
-    },
+    /// Gates off: the freewheeling diodes between the terminals and the DC link.
+    Off,
 }
 
 impl StageOutput {
-    /// Terminal voltage for stator current `i1`.
+    /// Terminal voltage of a running stage at link voltage `u_dc` [V]: the held vector,
+    /// scaled onto the circle u_dc/√3 if it lies outside (the modulator saturates). `None`
+    /// while switched off (the diode bridge decides).
     #[inline(always)]
-    pub fn voltage(&self, i1: Ab) -> Ab {
+    pub fn voltage(&self, u_dc: f64) -> Option<Ab> {
         match *self {
-            StageOutput::Voltage(u) => u,
-            StageOutput::Off { resistance, limit } => {
-                let u = [-resistance * i1[0], -resistance * i1[1]];
-                let mag = u[0].hypot(u[1]);
-                if mag > limit {
-                    [u[0] * limit / mag, u[1] * limit / mag]
-                } else {
-                    u
-                }
-            }
+            StageOutput::Voltage(u) => Some(limit_to(u, u_dc.max(0.0) * FRAC_1_SQRT_3)),
+            StageOutput::Off => None,
         }
+    }
+}
+
+/// 1/√3: the SVPWM linear limit per volt of DC link.
+const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
+
+#[inline(always)]
+fn limit_to(u: Ab, limit: f64) -> Ab {
+    let mag2 = u[0] * u[0] + u[1] * u[1];
+    if mag2 > limit * limit {
+        let k = limit / mag2.sqrt();
+        [u[0] * k, u[1] * k]
+    } else {
+        u
     }
 }
 

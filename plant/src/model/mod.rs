@@ -5,6 +5,9 @@
 //! in [`identification`]; everything else a user needs is re-exported here, so each type has
 //! one path.
 
+mod brake;
+mod dc_link;
+mod diode_bridge;
 mod drive;
 mod faults;
 pub mod identification;
@@ -19,6 +22,8 @@ mod sensors;
 mod state;
 mod validate;
 
+pub use brake::BrakeState;
+pub use dc_link::DcLinkParams;
 pub use integrator::rk4_step;
 pub use inverter::{CommandOutcome, Fault, InverterStage, InverterStatus, VoltageCommand};
 pub use mechanics::{Coordinates, Disturbance};

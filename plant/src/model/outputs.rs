@@ -51,13 +51,22 @@ pub struct CraneOutputs {
 /// Energy bookkeeping since the initial state [J].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EnergyBalance {
-    /// Electrical energy into both motors (negative while they feed back).
+    /// Electrical energy drawn from the supply by the rectifiers.
     pub input_j: f64,
+    /// Electrical energy into both motors' terminals (negative while they feed back; part of
+    /// the internal flows, not of the balance).
+    pub motor_input_j: f64,
+    /// Brake chopper (braking resistor) losses (part of `dissipated_j`).
+    pub chopper_j: f64,
+    /// Diode losses: forward drops and conduction stops (part of `dissipated_j`).
+    pub diode_j: f64,
+    /// Supply line resistance losses (part of `dissipated_j`).
+    pub line_j: f64,
     /// Work of external disturbances on the crane.
     pub external_j: f64,
-    /// Change of stored energy (kinetic + potential + magnetic).
+    /// Change of stored energy (kinetic + potential + magnetic + DC links).
     pub stored_change_j: f64,
-    /// Copper, damping, friction, gear and brake losses.
+    /// Copper, damping, friction, gear, brake, chopper, diode and line losses.
     pub dissipated_j: f64,
     /// input + external − stored change − dissipated.
     pub residual_j: f64,
@@ -119,17 +128,27 @@ impl Plant {
     pub fn energy_balance(&self) -> EnergyBalance {
         let (y, y0) = (self.state(), self.initial_state());
         let acc = |i: usize| y[i] - y0[i];
-        let input_j = acc(idx::E_IN_SLEW) + acc(idx::E_IN_DERRICK);
+        let input_j = acc(idx::E_GRID);
         let external_j = acc(idx::E_EXTERNAL) + self.jump_external_j;
+        let chopper_j = acc(idx::E_CHOPPER);
+        let diode_j = acc(idx::E_DIODE) + self.diode_jump_loss();
+        let line_j = acc(idx::E_LINE);
         let dissipated_j = acc(idx::E_COPPER)
             + acc(idx::E_DAMPING)
             + acc(idx::E_FRICTION)
             + acc(idx::E_DRIVE)
+            + chopper_j
+            + diode_j
+            + line_j
             + self.jump_dissipated_j;
         let model = self.model();
         let stored_change_j = model.stored_energy(y) - model.stored_energy(y0);
         EnergyBalance {
             input_j,
+            motor_input_j: acc(idx::E_IN_SLEW) + acc(idx::E_IN_DERRICK),
+            chopper_j,
+            diode_j,
+            line_j,
             external_j,
             stored_change_j,
             dissipated_j,

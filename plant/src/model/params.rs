@@ -1,6 +1,7 @@
 //! Plant parameters: the paper's crane and the identified motors as defaults, every field
 //! overridable from TOML (kebab-case keys with the unit in the name).
 
+pub use super::dc_link::DcLinkParams;
 use super::identification::default_motor;
 use super::motor::MotorParams;
 use serde::{Deserialize, Serialize};
@@ -21,6 +22,8 @@ pub struct PlantParams {
     pub derricking_drive: DriveParams,
     /// Built-in grid source used by `simulate` (direct-on-line start).
     pub grid: GridParams,
+    /// DC links of the inverters: capacitor, rectifier, brake chopper, voltage trips.
+    pub dc_link: DcLinkParams,
 }
 
 /// Fixed-step settings.
@@ -155,6 +158,11 @@ pub struct DriveParams {
     pub brake_torque_nm: f64,
     /// Speed scale of the brake's friction regularisation, at the motor shaft [rad/s].
     pub brake_speed_scale_rad_per_s: f64,
+    /// Delay from the inverter stopping (switched off or tripped) to the brake holding [s].
+    pub brake_engage_delay_s: f64,
+    /// Delay from the inverter running to the brake open [s] (the drive runs against the
+    /// closed brake meanwhile).
+    pub brake_release_delay_s: f64,
     /// Encoder counts per motor revolution after quadrature (0 = ideal, no quantisation).
     pub encoder_counts_per_rev: u32,
     /// Window of the encoder's speed estimate [s] (a whole number of control periods).
@@ -183,6 +191,8 @@ impl DriveParams {
             efficiency_power_scale_w: 45.0,
             brake_torque_nm: 95.0,
             brake_speed_scale_rad_per_s: 0.1,
+            brake_engage_delay_s: 0.2,
+            brake_release_delay_s: 0.1,
             encoder_counts_per_rev: 8192,
             encoder_speed_window_s: 1e-3,
             motor: default_motor(),
@@ -201,17 +211,15 @@ impl Default for DriveParams {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct InverterParams {
-    /// DC-link voltage [V]; the stator voltage vector is limited to |u| ≤ U_dc/√3 (linear
-    /// space-vector modulation).
+    /// Nominal DC-link voltage [V]: the rectifier's no-load output and the link's initial
+    /// voltage. The stator voltage vector is limited to |u| ≤ u_dc/√3 of the actual link
+    /// voltage (linear space-vector modulation).
     pub dc_link_voltage_v: f64,
     /// Apply each command one control period late (models a controller's computation delay).
     pub one_period_delay: bool,
     /// Over-current trip level: peak phase current |i1| [A] (latched fault). The default lets
     /// the paper's direct-on-line inrush through.
     pub overcurrent_trip_a: f64,
-    /// Equivalent resistance [Ω] seen by the stator while the inverter is off (freewheeling
-    /// diodes into the DC link): the stator current decays with τ ≈ σL1 / (R1 + R_off).
-    pub off_state_resistance_ohm: f64,
 }
 
 impl Default for InverterParams {
@@ -220,13 +228,13 @@ impl Default for InverterParams {
             dc_link_voltage_v: 560.0,
             one_period_delay: false,
             overcurrent_trip_a: 120.0,
-            off_state_resistance_ohm: 10.0,
         }
     }
 }
 
 impl InverterParams {
-    /// Largest stator voltage vector magnitude the inverter can apply [V].
+    /// Largest stator voltage vector magnitude the inverter can apply at the nominal link
+    /// voltage [V].
     pub fn voltage_limit(&self) -> f64 {
         self.dc_link_voltage_v / 3f64.sqrt()
     }
@@ -290,6 +298,7 @@ impl Default for PlantParams {
             slewing_drive: DriveParams::slewing(),
             derricking_drive: DriveParams::derricking(),
             grid: GridParams::default(),
+            dc_link: DcLinkParams::default(),
         }
     }
 }

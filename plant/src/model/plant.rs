@@ -1,9 +1,14 @@
 //! The plant: crane mechanics, two drives (motor, brake, gear) and their inverter stages,
 //! advanced by a fixed-step RK4 `step()` that never allocates.
 
+use super::brake::{BrakeState, BrakeTimer};
+use super::dc_link::{LinkCoefficients, LinkSwitches};
+use super::diode_bridge::{self, Conduction};
 use super::drive::DriveTrain;
 use super::integrator::rk4_step;
-use super::inverter::{CommandOutcome, InverterStage, StageOutput, VoltageCommand};
+use super::inverter::{
+    CommandOutcome, Fault, InverterStage, InverterStatus, StageOutput, VoltageCommand,
+};
 use super::mechanics::{CraneMechanics, Disturbance};
 use super::motor::{Ab, InductionMachine};
 use super::params::{DriveParams, PlantParams};
@@ -33,6 +38,8 @@ impl Drive {
 pub struct DriveInput {
     /// Terminal voltage law over the step.
     pub stage: StageOutput,
+    /// Which freewheeling diodes conduct (used while the stage is off).
+    pub conduction: Conduction,
     /// Holding brake engaged.
     pub brake: bool,
     /// Inverter phase a open: the α current is held at zero and the α terminal voltage is
@@ -45,6 +52,8 @@ pub struct DriveInput {
 pub struct StepInputs {
     /// Slewing and derricking drive inputs.
     pub drives: [DriveInput; 2],
+    /// Per DC link: rectifier source e_r [V] and chopper on.
+    pub links: [(f64, bool); 2],
     /// External loads.
     pub disturbance: Disturbance,
 }
@@ -56,6 +65,22 @@ pub struct Model {
     pub mech: CraneMechanics,
     /// Slewing and derricking drives.
     pub drives: [Drive; 2],
+    /// DC link 0 and 1 (link 1 unused, capacitance 0, when the link is shared).
+    pub links: [LinkCoefficients; 2],
+    /// Link of each drive.
+    pub link_of: [usize; 2],
+    /// Forward voltage of one diode [V].
+    pub diode_forward_v: f64,
+}
+
+/// Voltage, stator current rate and rotor flux rate of one drive's machine at one stage.
+struct Terminal {
+    u: Ab,
+    di1: Ab,
+    dpsi2: Ab,
+    diode_loss: f64,
+    /// Current drawn from the DC link [A].
+    link_current: f64,
 }
 
 #[inline(always)]
@@ -68,12 +93,84 @@ fn split(y: &StateVector) -> ([f64; DOF], [f64; DOF]) {
 impl Model {
     /// Coefficients from validated parameters.
     pub fn new(p: &PlantParams) -> Self {
+        let l = &p.dc_link;
+        let omega = p.grid.omega();
+        let (links, link_of) = if l.shared {
+            (
+                [
+                    LinkCoefficients::new(l, 2.0 * l.capacitance_f, omega),
+                    LinkCoefficients::new(l, 0.0, omega),
+                ],
+                [0, 0],
+            )
+        } else {
+            let c = LinkCoefficients::new(l, l.capacitance_f, omega);
+            ([c, c], [0, 1])
+        };
         Self {
             mech: CraneMechanics::new(&p.crane, &p.resistance),
             drives: [
                 Drive::new(&p.slewing_drive),
                 Drive::new(&p.derricking_drive),
             ],
+            links,
+            link_of,
+            diode_forward_v: l.diode_forward_voltage_v,
+        }
+    }
+
+    /// The voltage R1·i1 + k_r·dψ2/dt the machine needs for di1/dt = 0, and dψ2/dt.
+    #[inline(always)]
+    fn back_voltage(drive: &Drive, i1: Ab, psi2: Ab, omega_m: f64) -> (Ab, Ab) {
+        let r0 = drive.machine.rates(i1, psi2, [0.0, 0.0], omega_m);
+        let s = drive.machine.sigma_l1;
+        ([-s * r0.di1[0], -s * r0.di1[1]], r0.dpsi2)
+    }
+
+    /// Terminal voltage and machine rates of one drive at a state.
+    #[inline(always)]
+    fn terminal(&self, y: &StateVector, d: DriveId, input: &DriveInput) -> Terminal {
+        let k = d.index();
+        let drive = &self.drives[k];
+        let (i1, psi2) = (stator_current(y, d), rotor_flux(y, d));
+        let omega_m = drive.train.motor_speed(y[idx::RATE + d.coordinate()]);
+        let u_dc = y[idx::U_DC + self.link_of[k]];
+        match input.stage.voltage(u_dc) {
+            Some(mut u) => {
+                let mut rates = drive.machine.rates(i1, psi2, u, omega_m);
+                if input.phase_a_open {
+                    // i_a = 0 ⇔ i_α = 0: the α terminal voltage is the induced one.
+                    u[0] = drive.machine.r1 * i1[0] + drive.machine.kr * rates.dpsi2[0];
+                    rates.di1[0] = 0.0;
+                }
+                // |u| ≤ u_dc/√3 keeps the current p/u_dc bounded as u_dc → 0.
+                let p = InductionMachine::input_power(u, i1);
+                Terminal {
+                    u,
+                    di1: rates.di1,
+                    dpsi2: rates.dpsi2,
+                    diode_loss: 0.0,
+                    link_current: if u_dc > 0.0 { p / u_dc } else { 0.0 },
+                }
+            }
+            None => {
+                let (back, dpsi2) = Self::back_voltage(drive, i1, psi2, omega_m);
+                let b = diode_bridge::evaluate(
+                    &input.conduction,
+                    i1,
+                    back,
+                    drive.machine.sigma_l1,
+                    u_dc,
+                    self.diode_forward_v,
+                );
+                Terminal {
+                    u: b.voltage,
+                    di1: b.di1,
+                    dpsi2,
+                    diode_loss: b.diode_loss,
+                    link_current: b.link_current,
+                }
+            }
         }
     }
 
@@ -85,30 +182,50 @@ impl Model {
         let mut load = [0.0; 2];
         let mut copper = 0.0;
         let mut drive_loss = 0.0;
+        let mut diode = 0.0;
+        let mut link_load = [0.0; 2];
         for d in DriveId::ALL {
             let k = d.index();
             let (drive, input) = (&self.drives[k], &inp.drives[k]);
             let (i1, psi2) = (stator_current(y, d), rotor_flux(y, d));
             let omega_m = drive.train.motor_speed(v[d.coordinate()]);
-            let mut u = input.stage.voltage(i1);
-            let mut rates = drive.machine.rates(i1, psi2, u, omega_m);
-            if input.phase_a_open {
-                // i_a = 0 ⇔ i_α = 0: the α terminal voltage is the induced one, no current.
-                u[0] = drive.machine.r1 * i1[0] + drive.machine.kr * rates.dpsi2[0];
-                rates.di1[0] = 0.0;
-            }
+            let t = self.terminal(y, d, input);
             let o = d.motor_offset();
-            dy[o] = rates.di1[0];
-            dy[o + 1] = rates.di1[1];
-            dy[o + 2] = rates.dpsi2[0];
-            dy[o + 3] = rates.dpsi2[1];
+            dy[o] = t.di1[0];
+            dy[o + 1] = t.di1[1];
+            dy[o + 2] = t.dpsi2[0];
+            dy[o + 3] = t.dpsi2[1];
             let torque = drive.machine.torque(i1, psi2);
-            let t = drive.train.transmit(torque, omega_m, input.brake);
-            load[k] = t.load_torque;
-            drive_loss += t.loss;
+            let tr = drive.train.transmit(torque, omega_m, input.brake);
+            load[k] = tr.load_torque;
+            drive_loss += tr.loss;
             copper += drive.machine.copper_loss(i1, psi2);
-            dy[idx::E_IN_SLEW + k] = InductionMachine::input_power(u, i1);
+            let p_motor = InductionMachine::input_power(t.u, i1);
+            dy[idx::E_IN_SLEW + k] = p_motor;
+            diode += t.diode_loss;
+            link_load[self.link_of[k]] += t.link_current;
         }
+        let (mut grid, mut line, mut chopper) = (0.0, 0.0, 0.0);
+        for j in 0..2 {
+            let (e_r, chopper_on) = inp.links[j];
+            let r = self.links[j].rates(
+                y[idx::U_DC + j],
+                y[idx::I_RECT + j],
+                e_r,
+                link_load[j],
+                chopper_on,
+            );
+            dy[idx::U_DC + j] = r.du;
+            dy[idx::I_RECT + j] = r.di;
+            grid += r.grid;
+            line += r.line;
+            diode += r.diode;
+            chopper += r.chopper;
+        }
+        dy[idx::E_GRID] = grid;
+        dy[idx::E_LINE] = line;
+        dy[idx::E_CHOPPER] = chopper;
+        dy[idx::E_DIODE] = diode;
         let (a, pw) = self
             .mech
             .accelerations(&q, &v, load[0], load[1], &inp.disturbance);
@@ -124,8 +241,17 @@ impl Model {
         dy
     }
 
-    /// Energy stored in the plant [J]: kinetic, potential and magnetic.
+    /// Energy stored in the plant [J]: kinetic, potential, magnetic, and in the DC links
+    /// (capacitors and supply line inductances).
     pub fn stored_energy(&self, y: &StateVector) -> f64 {
+        let links: f64 = (0..2)
+            .map(|j| self.links[j].stored_energy(y[idx::U_DC + j], y[idx::I_RECT + j]))
+            .sum();
+        self.machine_and_crane_energy(y) + links
+    }
+
+    /// Kinetic, potential and magnetic energy [J].
+    fn machine_and_crane_energy(&self, y: &StateVector) -> f64 {
         let (q, v) = split(y);
         let magnetic: f64 = DriveId::ALL
             .iter()
@@ -170,7 +296,44 @@ pub struct Plant {
     pub(super) jump_external_j: f64,
     /// Energy lost in discontinuous changes (a phase opened under current) [J].
     pub(super) jump_dissipated_j: f64,
+    /// Energy lost when a diode stops conducting within a step (a current set to zero at its
+    /// crossing: a freewheeling phase, the rectifier) [J].
+    pub(super) jump_diode_j: f64,
+    /// Freewheeling-diode conduction of each drive (used while its inverter is off).
+    conduction: [Conduction; 2],
+    /// Whether each inverter was running in the previous step.
+    was_running: [bool; 2],
+    /// Holding brakes.
+    brakes: [BrakeTimer; 2],
+    /// Chopper, duty and rectifier source of each DC link.
+    pub(super) links: [LinkSwitches; 2],
     diverged_at: Option<u64>,
+}
+
+fn brakes(p: &PlantParams) -> [BrakeTimer; 2] {
+    let b = |d: &DriveParams| {
+        BrakeTimer::new(
+            d.brake_engage_delay_s,
+            d.brake_release_delay_s,
+            p.simulation.dt_s,
+        )
+    };
+    [b(&p.slewing_drive), b(&p.derricking_drive)]
+}
+
+/// The rectifier source e_r [V] of a link whose no-load voltage is `u_nominal` [V].
+fn rectifier_source(p: &PlantParams, u_nominal: f64) -> f64 {
+    u_nominal + 2.0 * p.dc_link.diode_forward_voltage_v
+}
+
+fn link_switches(p: &PlantParams) -> [LinkSwitches; 2] {
+    [
+        LinkSwitches::new(rectifier_source(p, p.slewing_drive.inverter.dc_link_voltage_v)),
+        LinkSwitches::new(rectifier_source(
+            p,
+            p.derricking_drive.inverter.dc_link_voltage_v,
+        )),
+    ]
 }
 
 impl Plant {
@@ -182,6 +345,11 @@ impl Plant {
         y[idx::X] = x0;
         y[idx::Z] = x0;
         y[idx::BETA] = x0 / params.crane.drum_radius_m;
+        y[idx::U_DC] = params.slewing_drive.inverter.dc_link_voltage_v;
+        y[idx::U_DC + 1] = params.derricking_drive.inverter.dc_link_voltage_v;
+        if params.dc_link.shared {
+            y[idx::U_DC + 1] = y[idx::U_DC];
+        }
         Ok(Self {
             params: params.clone(),
             model: Model::new(params),
@@ -197,6 +365,11 @@ impl Plant {
             steps_per_period: u64::from(params.simulation.steps_per_period()),
             jump_external_j: 0.0,
             jump_dissipated_j: 0.0,
+            jump_diode_j: 0.0,
+            conduction: [[0; 3]; 2],
+            was_running: [false; 2],
+            brakes: brakes(params),
+            links: link_switches(params),
             diverged_at: None,
         })
     }
@@ -240,6 +413,11 @@ impl Plant {
         ];
         self.jump_external_j = 0.0;
         self.jump_dissipated_j = 0.0;
+        self.jump_diode_j = 0.0;
+        self.conduction = [[0; 3]; 2];
+        self.was_running = [false; 2];
+        self.brakes = brakes(&self.params);
+        self.links = link_switches(&self.params);
         self.diverged_at = None;
     }
 
@@ -273,12 +451,70 @@ impl Plant {
         self.step_index / self.steps_per_period
     }
 
-    /// Hand both drives the commands of a new control period.
+    /// Hand both drives the commands of a new control period; each is limited to u_dc/√3 of
+    /// its link's voltage now. Closes the chopper-duty window of the period that ended.
     pub fn apply_commands(&mut self, cmds: [VoltageCommand; 2]) -> [CommandOutcome; 2] {
+        for j in 0..2 {
+            self.links[j].close_period();
+        }
+        for d in DriveId::ALL {
+            let u = self.dc_link_voltage(d);
+            self.inverters[d.index()].follow_dc_link(u);
+        }
         [
             self.inverters[0].apply(cmds[0]),
             self.inverters[1].apply(cmds[1]),
         ]
+    }
+
+    /// The DC-link voltage of a drive's link [V] (truth).
+    pub fn dc_link_voltage(&self, d: DriveId) -> f64 {
+        self.y[idx::U_DC + self.model.link_of[d.index()]]
+    }
+
+    /// The rectifier (DC-side) current of a drive's link [A] (truth).
+    pub fn rectifier_current(&self, d: DriveId) -> f64 {
+        self.y[idx::I_RECT + self.model.link_of[d.index()]]
+    }
+
+    /// The rectifier current of a drive's link, mean over the last control period [A].
+    pub fn rectifier_mean_current(&self, d: DriveId) -> f64 {
+        self.links[self.model.link_of[d.index()]].mean_current()
+    }
+
+    /// Chopper duty of a drive's link over the last control period [0, 1].
+    pub fn chopper_duty(&self, d: DriveId) -> f64 {
+        self.links[self.model.link_of[d.index()]].duty()
+    }
+
+    /// Whether a supply sag is injected on a drive's link (rectifier source below nominal).
+    pub fn dc_link_sag_injected(&self, d: DriveId) -> bool {
+        let nominal = rectifier_source(&self.params, self.params.drive(d).inverter.dc_link_voltage_v);
+        self.links[self.model.link_of[d.index()]].source_v < nominal
+    }
+
+    /// Whether the drives share one DC link.
+    pub fn dc_link_shared(&self) -> bool {
+        self.params.dc_link.shared
+    }
+
+    /// The holding brake of a drive over the next step.
+    pub fn brake_state(&self, d: DriveId) -> BrakeState {
+        self.brakes[d.index()].state()
+    }
+
+    /// Force a drive's DC link to `v` [V] with the rectifier source set to hold it at no load
+    /// (a supply sag, or its recovery); the change of the capacitor's energy is booked as
+    /// external work.
+    pub(super) fn force_dc_link(&mut self, d: DriveId, v: f64) {
+        let j = self.model.link_of[d.index()];
+        let before = self.model.stored_energy(&self.y);
+        self.y[idx::U_DC + j] = v;
+        if self.params.dc_link.shared {
+            self.y[idx::U_DC + 1] = v;
+        }
+        self.jump_external_j += self.model.stored_energy(&self.y) - before;
+        self.links[j].source_v = rectifier_source(&self.params, v);
     }
 
     /// Inverter stage of a drive.
@@ -303,20 +539,98 @@ impl Plant {
 
     /// The inputs held over the next step.
     pub fn step_inputs(&self) -> StepInputs {
-        let input = |s: &InverterStage| DriveInput {
-            stage: s.output(),
-            brake: s.brake_engaged(),
-            phase_a_open: s.phase_a_open(),
+        let input = |k: usize| DriveInput {
+            stage: self.inverters[k].output(),
+            conduction: self.conduction[k],
+            brake: self.brakes[k].state().holds(),
+            phase_a_open: self.inverters[k].phase_a_open(),
         };
         StepInputs {
-            drives: [input(&self.inverters[0]), input(&self.inverters[1])],
+            drives: [input(0), input(1)],
+            links: [
+                (self.links[0].source_v, self.links[0].chopper_on),
+                (self.links[1].source_v, self.links[1].chopper_on),
+            ],
             disturbance: self.disturbance,
         }
     }
 
+    /// Before a step: the brakes follow their inverters, and a stopped inverter's diodes
+    /// update their conduction (the magnetic energy of a current stopped by a blocking diode
+    /// is booked as diode loss).
+    fn update_switches(&mut self) {
+        for d in DriveId::ALL {
+            let k = d.index();
+            let running = self.inverters[k].status() == InverterStatus::Running;
+            self.brakes[k].advance(running);
+            if running {
+                self.was_running[k] = true;
+                continue;
+            }
+            let (i1, psi2) = (stator_current(&self.y, d), rotor_flux(&self.y, d));
+            if self.was_running[k] {
+                self.conduction[k] = diode_bridge::from_currents(i1);
+                self.was_running[k] = false;
+            }
+            let drive = &self.model.drives[k];
+            let omega_m = drive.train.motor_speed(self.y[idx::RATE + d.coordinate()]);
+            let (back, _) = Model::back_voltage(drive, i1, psi2, omega_m);
+            let u_dc = self.dc_link_voltage(d);
+            let projected = diode_bridge::update(
+                &mut self.conduction[k],
+                i1,
+                back,
+                u_dc,
+                self.model.diode_forward_v,
+                self.inverters[k].phase_a_open(),
+            );
+            if projected != i1 {
+                let before = self.model.stored_energy(&self.y);
+                let o = d.motor_offset();
+                self.y[o] = projected[0];
+                self.y[o + 1] = projected[1];
+                self.jump_diode_j += before - self.model.stored_energy(&self.y);
+            }
+        }
+    }
+
+    /// After a step: a rectifier current below zero (its diodes block) is set to zero, the
+    /// choppers switch, and the links' over- and under-voltage trips act.
+    fn check_links(&mut self) {
+        for j in 0..2 {
+            if self.model.links[j].capacitance == 0.0 {
+                continue;
+            }
+            if self.y[idx::I_RECT + j] < 0.0 {
+                let before = self.model.stored_energy(&self.y);
+                self.y[idx::I_RECT + j] = 0.0;
+                self.jump_diode_j += before - self.model.stored_energy(&self.y);
+            }
+            let u = self.y[idx::U_DC + j];
+            self.links[j].after_step(u, self.y[idx::I_RECT + j], &self.params.dc_link);
+            for d in DriveId::ALL {
+                if self.model.link_of[d.index()] != j {
+                    continue;
+                }
+                let inv = &mut self.inverters[d.index()];
+                if u > self.params.dc_link.overvoltage_trip_v {
+                    inv.trip(Fault::Overvoltage);
+                } else if u < self.params.dc_link.undervoltage_trip_v
+                    && inv.status() == InverterStatus::Running
+                {
+                    inv.trip(Fault::Undervoltage);
+                }
+            }
+        }
+        if self.params.dc_link.shared {
+            self.y[idx::U_DC + 1] = self.y[idx::U_DC];
+        }
+    }
+
     /// Advance one fixed step dt with the held inputs, then check the over-current trips, the
-    /// trolley's travel limit switches and that the state is still finite.
+    /// DC links, the trolley's travel limit switches and that the state is still finite.
     pub fn step(&mut self) {
+        self.update_switches();
         let inputs = self.step_inputs();
         let model = &self.model;
         rk4_step(&mut self.y, self.dt, |y| model.derivative(y, &inputs));
@@ -326,11 +640,12 @@ impl Plant {
             let i1 = stator_current(&self.y, d);
             self.inverters[d.index()].check_current(i1);
         }
+        self.check_links();
         let (z, dz) = (self.y[idx::Z], self.y[idx::RATE + idx::Z]);
         let c = &self.params.crane;
         if (z < c.trolley_min_outreach_m && dz < 0.0) || (z > c.trolley_max_outreach_m && dz > 0.0)
         {
-            self.inverters[DriveId::Derricking.index()].trip(super::inverter::Fault::LimitSwitch);
+            self.inverters[DriveId::Derricking.index()].trip(Fault::LimitSwitch);
         }
         if self.diverged_at.is_none() && !self.y.iter().all(|v| v.is_finite()) {
             self.diverged_at = Some(self.step_index);
@@ -345,8 +660,14 @@ impl Plant {
 
     /// Terminal voltage applied to a drive's motor at the current state [V].
     pub fn applied_voltage(&self, d: DriveId) -> Ab {
-        self.inverters[d.index()]
-            .output()
-            .voltage(stator_current(&self.y, d))
+        let inputs = self.step_inputs();
+        self.model
+            .terminal(&self.y, d, &inputs.drives[d.index()])
+            .u
+    }
+
+    /// Energy the freewheeling and rectifier diodes lost in conduction stops [J].
+    pub fn diode_jump_loss(&self) -> f64 {
+        self.jump_diode_j
     }
 }

@@ -1,15 +1,16 @@
 //! The fixed-size plant state vector and its layout.
 //!
 //! Mechanical coordinates q = (α, φ, ψ, x, z, β) and their rates, the electrical states of both
-//! motors (i1α, i1β, ψ2α, ψ2β) and energy accumulators, integrated with the state so that the
-//! energy balance is evaluated with the same quadrature as the motion.
+//! motors (i1α, i1β, ψ2α, ψ2β), energy accumulators and the DC links (voltage, rectifier
+//! current, appended after the accumulators), integrated with the state so that the energy
+//! balance is evaluated with the same quadrature as the motion.
 
 use nalgebra::SVector;
 
 /// Number of mechanical degrees of freedom.
 pub const DOF: usize = 6;
 /// Length of the state vector.
-pub const N: usize = 27;
+pub const N: usize = 35;
 
 /// The plant state: plain `f64`s on the stack.
 pub type StateVector = SVector<f64, N>;
@@ -48,6 +49,19 @@ pub mod idx {
     pub const E_DRIVE: usize = 25;
     /// Work done on the crane by external disturbances (wind) [J].
     pub const E_EXTERNAL: usize = 26;
+    /// DC-link voltage of link 0 (slewing drive, or the shared link) and link 1 (derricking
+    /// drive) [V].
+    pub const U_DC: usize = 27;
+    /// Rectifier (DC-side) current of link 0 and link 1 [A].
+    pub const I_RECT: usize = 29;
+    /// Energy drawn from the supply by the rectifiers [J].
+    pub const E_GRID: usize = 31;
+    /// Supply line resistance losses [J].
+    pub const E_LINE: usize = 32;
+    /// Brake chopper (braking resistor) losses [J].
+    pub const E_CHOPPER: usize = 33;
+    /// Diode forward losses: rectifiers and the freewheeling diodes of stopped inverters [J].
+    pub const E_DIODE: usize = 34;
 }
 
 /// Which of the two drives.

@@ -65,6 +65,7 @@ mod ranges {
     pub const CONTROL_PERIOD: Range = (1e-6, 1.0, false, "a period from 1e-6 s to 1 s");
     pub const STEPS_PER_PERIOD: f64 = 10_000.0;
     pub const DC_LINK_V: Range = (0.0, 2000.0, true, "a voltage in (0, 2000] V");
+    pub const DIODE_V: Range = (0.0, 10.0, false, "a forward voltage in [0, 10] V");
     pub const TRIP_A: Range = (0.0, 1e4, true, "a current in (0, 1e4] A");
     pub const LINE_V: Range = (0.0, 1000.0, false, "a line voltage in [0, 1000] V");
     pub const GRID_HZ: Range = (0.0, 400.0, true, "a frequency in (0, 400] Hz");
@@ -169,10 +170,65 @@ fn check_drive(c: &mut Check, prefix: &str, d: &DriveParams) {
         d.inverter.overcurrent_trip_a,
         ranges::TRIP_A,
     );
-    c.non_negative(
-        &ip,
-        "off-state-resistance-ohm",
-        d.inverter.off_state_resistance_ohm,
+    c.non_negative(prefix, "brake-engage-delay-s", d.brake_engage_delay_s);
+    c.non_negative(prefix, "brake-release-delay-s", d.brake_release_delay_s);
+    for (name, v) in [
+        ("brake-engage-delay-s", d.brake_engage_delay_s),
+        ("brake-release-delay-s", d.brake_release_delay_s),
+    ] {
+        c.field(format!("{prefix}{name}"), v, v <= 60.0, "a delay in [0, 60] s");
+    }
+}
+
+/// The DC link: positive components, and trip and chopper levels in the order
+/// under-voltage < nominal < chopper off ≤ chopper on < over-voltage.
+fn check_dc_link(c: &mut Check, p: &PlantParams) {
+    let l = &p.dc_link;
+    let lp = "dc-link.";
+    c.positive(lp, "capacitance-f", l.capacitance_f);
+    c.positive(lp, "line-inductance-h", l.line_inductance_h);
+    c.non_negative(lp, "line-resistance-ohm", l.line_resistance_ohm);
+    c.within(
+        lp,
+        "diode-forward-voltage-v",
+        l.diode_forward_voltage_v,
+        ranges::DIODE_V,
+    );
+    c.positive(lp, "chopper-resistance-ohm", l.chopper_resistance_ohm);
+    let nominal = p
+        .slewing_drive
+        .inverter
+        .dc_link_voltage_v
+        .max(p.derricking_drive.inverter.dc_link_voltage_v);
+    let lowest = p
+        .slewing_drive
+        .inverter
+        .dc_link_voltage_v
+        .min(p.derricking_drive.inverter.dc_link_voltage_v);
+    let uv = l.undervoltage_trip_v;
+    c.field(
+        format!("{lp}undervoltage-trip-v"),
+        uv,
+        uv >= 0.0 && uv < lowest,
+        "at least 0 and below the inverters' dc-link-voltage-v",
+    );
+    c.field(
+        format!("{lp}chopper-off-v"),
+        l.chopper_off_v,
+        l.chopper_off_v > nominal,
+        "above the inverters' dc-link-voltage-v",
+    );
+    c.field(
+        format!("{lp}chopper-on-v"),
+        l.chopper_on_v,
+        l.chopper_on_v >= l.chopper_off_v,
+        "at least chopper-off-v (the hysteresis band)",
+    );
+    c.field(
+        format!("{lp}overvoltage-trip-v"),
+        l.overvoltage_trip_v,
+        l.overvoltage_trip_v > l.chopper_on_v && l.overvoltage_trip_v <= ranges::DC_LINK_V.1,
+        "above chopper-on-v and at most 2000 V",
     );
 }
 
@@ -246,6 +302,7 @@ pub fn validate(p: &PlantParams) -> Result<(), ParamError> {
     );
     check_drive(&mut c, "slewing-drive.", &p.slewing_drive);
     check_drive(&mut c, "derricking-drive.", &p.derricking_drive);
+    check_dc_link(&mut c, p);
     let g = &p.grid;
     c.within("grid.", "line-voltage-v", g.line_voltage_v, ranges::LINE_V);
     c.within("grid.", "frequency-hz", g.frequency_hz, ranges::GRID_HZ);
@@ -314,8 +371,7 @@ pub fn fastest_mode(p: &PlantParams) -> (f64, String) {
         ),
     ] {
         let m = InductionMachine::new(&d.motor);
-        let r_off = d.inverter.off_state_resistance_ohm;
-        let electrical = (m.r1 + r_off + m.kr * m.kr * m.r2) / m.sigma_l1
+        let electrical = (m.r1 + m.kr * m.kr * m.r2) / m.sigma_l1
             + m.r2 / m.l2
             + m.p * 2.0 * PI * p.grid.frequency_hz.max(100.0);
         modes.push((electrical, format!("the {name} motor's stator transient")));
@@ -332,6 +388,17 @@ pub fn fastest_mode(p: &PlantParams) -> (f64, String) {
         ));
         modes.push((brake / inertia, format!("the {name} brake regularisation")));
     }
+    let l = &p.dc_link;
+    let (l_d, c_link) = (2.0 * l.line_inductance_h, l.capacitance_f);
+    let r_d = 2.0 * l.line_resistance_ohm + 3.0 * p.grid.omega() * l.line_inductance_h / PI;
+    modes.push((
+        (1.0 / (l_d * c_link)).sqrt() + r_d / l_d,
+        "the DC link's rectifier inductance and capacitor".into(),
+    ));
+    modes.push((
+        1.0 / (l.chopper_resistance_ohm * c_link),
+        "the DC link's chopper resistor and capacitor".into(),
+    ));
     let m3 = k.trolley_mass_kg;
     let rr = k.drum_radius_m * k.drum_radius_m;
     let trolley = (r.trolley_force_n / r.trolley_speed_scale_m_per_s + k.rope_damping_ns_per_m)

@@ -11,11 +11,23 @@ use serde::{Deserialize, Serialize};
 /// Energy section of a report [J].
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct EnergyReport {
-    /// Electrical energy into both motors.
+    /// Electrical energy drawn from the supply by the rectifiers.
     pub input_j: f64,
+    /// Electrical energy into both motors' terminals (internal flow, from the DC links).
+    #[serde(default)]
+    pub motor_input_j: f64,
+    /// Brake chopper losses (part of `dissipated_j`).
+    #[serde(default)]
+    pub chopper_j: f64,
+    /// Diode losses (part of `dissipated_j`).
+    #[serde(default)]
+    pub diode_j: f64,
+    /// Supply line resistance losses (part of `dissipated_j`).
+    #[serde(default)]
+    pub line_j: f64,
     /// Work of external disturbances.
     pub external_j: f64,
-    /// Change of stored (kinetic + potential + magnetic) energy.
+    /// Change of stored (kinetic + potential + magnetic + DC-link) energy.
     pub stored_change_j: f64,
     /// All losses.
     pub dissipated_j: f64,
@@ -27,6 +39,10 @@ impl From<EnergyBalance> for EnergyReport {
     fn from(e: EnergyBalance) -> Self {
         Self {
             input_j: e.input_j,
+            motor_input_j: e.motor_input_j,
+            chopper_j: e.chopper_j,
+            diode_j: e.diode_j,
+            line_j: e.line_j,
             external_j: e.external_j,
             stored_change_j: e.stored_change_j,
             dissipated_j: e.dissipated_j,

@@ -4,7 +4,7 @@
 use super::wire_map::{fault_code, status_code};
 use crate::model::params::{DriveParams, PlantParams};
 use crate::model::{phase_currents, Encoder};
-use crate::model::{DriveId, InverterStatus, Plant};
+use crate::model::{BrakeState, DriveId, Plant};
 use crane_controller_sdk::blocks::transforms::clarke;
 use crane_controller_sdk::wire::control::{crane_injected, injected};
 use crane_controller_sdk::wire::controller_to_plant::command_mode;
@@ -125,15 +125,11 @@ impl Sensors {
         let k = d.index();
         let f = &self.faults[k];
         let inv = plant.inverter(d);
-        let nominal = match d {
-            DriveId::Slewing => plant.params().slewing_drive.inverter.dc_link_voltage_v,
-            DriveId::Derricking => plant.params().derricking_drive.inverter.dc_link_voltage_v,
-        };
         let mut bits = 0;
         if inv.phase_a_open() {
             bits |= injected::PHASE_LOSS;
         }
-        if inv.dc_link_voltage() < nominal {
+        if plant.dc_link_sag_injected(d) {
             bits |= injected::DC_LINK_SAG;
         }
         bits |= f.bits();
@@ -175,17 +171,19 @@ impl Sensors {
             i_beta_a: i_beta,
             encoder_angle_rad: angle,
             encoder_speed_rad_s: speed,
-            dc_link_voltage_v: inv.dc_link_voltage(),
+            // The inverter measures its link at the sampling instant (no sensor error modelled).
+            dc_link_voltage_v: plant.dc_link_voltage(d),
             current_sample_time_s: plant.time(),
-            chopper_duty: 0.0,
+            chopper_duty: plant.chopper_duty(d),
             status: status_code(inv.status()),
             fault: fault_code(inv.fault()),
             command_flags,
             injected_faults: self.injected_bits(plant, d),
-            brake_state: if inv.status() == InverterStatus::Running {
-                brake_state::RELEASED
-            } else {
-                brake_state::ENGAGED
+            brake_state: match plant.brake_state(d) {
+                BrakeState::Engaged => brake_state::ENGAGED,
+                BrakeState::Releasing => brake_state::RELEASING,
+                BrakeState::Released => brake_state::RELEASED,
+                BrakeState::Engaging => brake_state::ENGAGING,
             },
             command_mode: command_mode::ALPHA_BETA_HOLD,
             rotor_flux_alpha_wb: o.rotor_flux[0],
@@ -196,8 +194,8 @@ impl Sensors {
             power_w: o.power_w,
             rotor_speed_rad_s: o.rotor_speed_rad_s,
             rotor_angle_rad: o.rotor_angle_rad,
-            dc_link_true_voltage_v: inv.dc_link_voltage(),
-            rectifier_current_a: 0.0,
+            dc_link_true_voltage_v: plant.dc_link_voltage(d),
+            rectifier_current_a: plant.rectifier_mean_current(d),
         }
     }
 

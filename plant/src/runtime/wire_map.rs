@@ -2,7 +2,7 @@
 
 use super::requests::{CancelTarget, Request};
 use super::sensors::EncoderHealth;
-use crate::model::params::{DriveParams, PlantParams};
+use crate::model::params::{DcLinkParams, DriveParams, PlantParams};
 use crate::model::{DriveId, Fault, InverterStatus, VoltageCommand};
 use crane_controller_sdk::wire::control::control_kind as kind;
 use crane_controller_sdk::wire::controller_to_plant::{command_mode, drive_flags};
@@ -27,6 +27,8 @@ pub fn fault_code(f: Fault) -> u32 {
         Fault::Overcurrent => fault::OVERCURRENT,
         Fault::CommandTimeout => fault::COMMAND_TIMEOUT,
         Fault::LimitSwitch => fault::LIMIT_SWITCH,
+        Fault::Overvoltage => fault::OVERVOLTAGE,
+        Fault::Undervoltage => fault::UNDERVOLTAGE,
     }
 }
 
@@ -48,6 +50,7 @@ pub fn voltage_command(c: &DriveCommand) -> VoltageCommand {
 
 fn drive_info(
     d: &DriveParams,
+    link: &DcLinkParams,
     grid_direction: f64,
     reduced_inertia: f64,
     reduced_resistance: f64,
@@ -57,7 +60,7 @@ fn drive_info(
         pole_pairs: m.pole_pairs,
         encoder_counts_per_rev: d.encoder_counts_per_rev,
         inverter_model: inverter_model::AVERAGE,
-        dc_link_shared: 0,
+        dc_link_shared: u32::from(link.shared),
         stator_resistance_ohm: m.stator_resistance_ohm,
         rotor_resistance_ohm: m.rotor_resistance_ohm,
         stator_leakage_inductance_h: m.stator_leakage_inductance_h,
@@ -73,19 +76,32 @@ fn drive_info(
         overcurrent_trip_a: d.inverter.overcurrent_trip_a,
         encoder_speed_window_s: d.encoder_speed_window_s,
         // Elements the model does not have yet (rotor inertia is lumped into the mechanism's
-        // drive inertia, no DC-link dynamics, chopper, brake delays or switching): 0.
+        // drive inertia, no switching): 0.
         rotor_inertia_kgm2: 0.0,
         grid_direction,
         carrier_frequency_hz: 0.0,
         dead_time_s: 0.0,
-        dc_link_capacitance_f: 0.0,
-        overvoltage_trip_v: 0.0,
-        undervoltage_trip_v: 0.0,
-        chopper_on_v: 0.0,
-        chopper_off_v: 0.0,
-        chopper_resistance_ohm: 0.0,
-        brake_engage_delay_s: 0.0,
-        brake_release_delay_s: 0.0,
+        // A shared link: the one link's capacitance (both inverters' together).
+        dc_link_capacitance_f: link.capacitance_f * if link.shared { 2.0 } else { 1.0 },
+        overvoltage_trip_v: link.overvoltage_trip_v,
+        undervoltage_trip_v: link.undervoltage_trip_v,
+        chopper_on_v: if link.chopper_enabled {
+            link.chopper_on_v
+        } else {
+            0.0
+        },
+        chopper_off_v: if link.chopper_enabled {
+            link.chopper_off_v
+        } else {
+            0.0
+        },
+        chopper_resistance_ohm: if link.chopper_enabled {
+            link.chopper_resistance_ohm
+        } else {
+            0.0
+        },
+        brake_engage_delay_s: d.brake_engage_delay_s,
+        brake_release_delay_s: d.brake_release_delay_s,
     }
 }
 
@@ -113,12 +129,14 @@ pub fn plant_info(p: &PlantParams, clock_mode: u32, wait_mode: u32, timeout_s: f
         plant_pid: u64::from(std::process::id()),
         slewing: drive_info(
             s,
+            &p.dc_link,
             p.grid.slewing_direction,
             slew_inertia,
             p.resistance.slewing_torque_nm / (s.gear_ratio * s.gear_efficiency),
         ),
         derricking: drive_info(
             d,
+            &p.dc_link,
             p.grid.derricking_direction,
             derrick_inertia,
             p.resistance.trolley_force_n * r / (d.gear_ratio * d.gear_efficiency),

@@ -12,7 +12,7 @@ pub mod write;
 
 pub use write::{TraceRecorder, WriterFailure};
 
-use crate::model::{DriveId, InverterStatus, Plant};
+use crate::model::{BrakeState, DriveId, InverterStatus, Plant};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -109,7 +109,7 @@ columns! {
     DERRICK_POWER = "derrick_power[W]",
     /// Derricking inverter status (0 off, 1 running, 2 tripped).
     DERRICK_STATUS = "derrick_status[-]",
-    /// Electrical energy into both motors.
+    /// Electrical energy drawn from the supply by the rectifiers.
     ENERGY_IN = "energy_in[J]",
     /// Residual of the energy balance.
     ENERGY_RESIDUAL = "energy_residual[J]",
@@ -121,14 +121,29 @@ columns! {
     WIND_RADIAL = "wind_radial[N]",
     /// Wind force on the load, tangential.
     WIND_TANGENTIAL = "wind_tangential[N]",
-    /// Slewing inverter DC-link voltage.
+    /// Slewing inverter DC-link voltage (truth; the measurement is the same).
     SLEW_DC_LINK = "slew_dc_link[V]",
-    /// Derricking inverter DC-link voltage.
+    /// Derricking inverter DC-link voltage (the same as the slewing one on a shared link).
     DERRICK_DC_LINK = "derrick_dc_link[V]",
     /// Injected fault bits of the slewing drive (`wire::control::injected`).
     SLEW_INJECTED = "slew_injected[-]",
     /// Injected fault bits of the derricking drive (`wire::control::injected`).
     DERRICK_INJECTED = "derrick_injected[-]",
+    /// Slewing link's brake chopper duty over the last control period.
+    SLEW_CHOPPER_DUTY = "slew_chopper_duty[-]",
+    /// Derricking link's brake chopper duty over the last control period.
+    DERRICK_CHOPPER_DUTY = "derrick_chopper_duty[-]",
+    /// Slewing link's rectifier current (DC side).
+    SLEW_RECTIFIER = "slew_rectifier[A]",
+    /// Derricking link's rectifier current (DC side).
+    DERRICK_RECTIFIER = "derrick_rectifier[A]",
+    /// Slewing holding brake (`wire::plant_to_controller::brake_state`: 0 engaged, 1 releasing,
+    /// 2 released, 3 engaging).
+    SLEW_BRAKE = "slew_brake[-]",
+    /// Derricking holding brake.
+    DERRICK_BRAKE = "derrick_brake[-]",
+    /// Brake chopper energy, both links.
+    ENERGY_CHOPPER = "energy_chopper[J]",
 }
 
 /// One trace row.
@@ -190,22 +205,30 @@ pub fn row(plant: &Plant, sensor_faults: [u32; 2]) -> TraceRow {
     r[index::WIND_TORQUE] = w.slewing_torque_nm;
     r[index::WIND_RADIAL] = w.load_radial_force_n;
     r[index::WIND_TANGENTIAL] = w.load_tangential_force_n;
+    let duties = [index::SLEW_CHOPPER_DUTY, index::DERRICK_CHOPPER_DUTY];
+    let rectifiers = [index::SLEW_RECTIFIER, index::DERRICK_RECTIFIER];
+    let brakes = [index::SLEW_BRAKE, index::DERRICK_BRAKE];
     for (k, d) in DriveId::ALL.into_iter().enumerate() {
         let inv = plant.inverter(d);
-        r[dc_links[k]] = inv.dc_link_voltage();
-        let nominal = match d {
-            DriveId::Slewing => plant.params().slewing_drive.inverter.dc_link_voltage_v,
-            DriveId::Derricking => plant.params().derricking_drive.inverter.dc_link_voltage_v,
-        };
+        r[dc_links[k]] = plant.dc_link_voltage(d);
         let mut bits = sensor_faults[k];
         if inv.phase_a_open() {
             bits |= injected::PHASE_LOSS;
         }
-        if inv.dc_link_voltage() < nominal {
+        if plant.dc_link_sag_injected(d) {
             bits |= injected::DC_LINK_SAG;
         }
         r[injected_cols[k]] = f64::from(bits);
+        r[duties[k]] = plant.chopper_duty(d);
+        r[rectifiers[k]] = plant.rectifier_current(d);
+        r[brakes[k]] = match plant.brake_state(d) {
+            BrakeState::Engaged => 0.0,
+            BrakeState::Releasing => 1.0,
+            BrakeState::Released => 2.0,
+            BrakeState::Engaging => 3.0,
+        };
     }
+    r[index::ENERGY_CHOPPER] = e.chopper_j;
     r
 }
 
