@@ -256,11 +256,12 @@ pub enum StageOutput {
 }
 
 impl StageOutput {
-    /// Terminal voltage of a running stage at link voltage `u_dc` [V]: the held vector,
-    /// scaled onto the circle u_dc/√3 if it lies outside (the modulator saturates). `None`
-    /// while switched off (the diode bridge decides).
+    /// Terminal voltage of a running stage at link voltage `u_dc` [V] and simulated time `t`
+    /// [s] (a held vector does not depend on `t`): the held vector, scaled onto the circle
+    /// u_dc/√3 if it lies outside (the modulator saturates). `None` while switched off (the
+    /// diode bridge decides).
     #[inline(always)]
-    pub fn voltage(&self, u_dc: f64) -> Option<Ab> {
+    pub fn voltage(&self, u_dc: f64, _t: f64) -> Option<Ab> {
         match *self {
             StageOutput::Voltage(u) => Some(limit_to(u, u_dc.max(0.0) * FRAC_1_SQRT_3)),
             StageOutput::Off => None,

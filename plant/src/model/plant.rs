@@ -129,13 +129,13 @@ impl Model {
 
     /// Terminal voltage and machine rates of one drive at a state.
     #[inline(always)]
-    fn terminal(&self, y: &StateVector, d: DriveId, input: &DriveInput) -> Terminal {
+    fn terminal(&self, t: f64, y: &StateVector, d: DriveId, input: &DriveInput) -> Terminal {
         let k = d.index();
         let drive = &self.drives[k];
         let (i1, psi2) = (stator_current(y, d), rotor_flux(y, d));
         let omega_m = drive.train.motor_speed(y[idx::RATE + d.coordinate()]);
         let u_dc = y[idx::U_DC + self.link_of[k]];
-        match input.stage.voltage(u_dc) {
+        match input.stage.voltage(u_dc, t) {
             Some(mut u) => {
                 let mut rates = drive.machine.rates(i1, psi2, u, omega_m);
                 if input.phase_a_open {
@@ -174,9 +174,10 @@ impl Model {
         }
     }
 
-    /// dy/dt of the whole plant.
+    /// dy/dt of the whole plant at simulated time `t` [s] (the inverter outputs may depend on
+    /// it inside a step).
     #[inline(always)]
-    pub fn derivative(&self, y: &StateVector, inp: &StepInputs) -> StateVector {
+    pub fn derivative(&self, t: f64, y: &StateVector, inp: &StepInputs) -> StateVector {
         let (q, v) = split(y);
         let mut dy = StateVector::zeros();
         let mut load = [0.0; 2];
@@ -189,21 +190,21 @@ impl Model {
             let (drive, input) = (&self.drives[k], &inp.drives[k]);
             let (i1, psi2) = (stator_current(y, d), rotor_flux(y, d));
             let omega_m = drive.train.motor_speed(v[d.coordinate()]);
-            let t = self.terminal(y, d, input);
+            let term = self.terminal(t, y, d, input);
             let o = d.motor_offset();
-            dy[o] = t.di1[0];
-            dy[o + 1] = t.di1[1];
-            dy[o + 2] = t.dpsi2[0];
-            dy[o + 3] = t.dpsi2[1];
+            dy[o] = term.di1[0];
+            dy[o + 1] = term.di1[1];
+            dy[o + 2] = term.dpsi2[0];
+            dy[o + 3] = term.dpsi2[1];
             let torque = drive.machine.torque(i1, psi2);
             let tr = drive.train.transmit(torque, omega_m, input.brake);
             load[k] = tr.load_torque;
             drive_loss += tr.loss;
             copper += drive.machine.copper_loss(i1, psi2);
-            let p_motor = InductionMachine::input_power(t.u, i1);
+            let p_motor = InductionMachine::input_power(term.u, i1);
             dy[idx::E_IN_SLEW + k] = p_motor;
-            diode += t.diode_loss;
-            link_load[self.link_of[k]] += t.link_current;
+            diode += term.diode_loss;
+            link_load[self.link_of[k]] += term.link_current;
         }
         let (mut grid, mut line, mut chopper) = (0.0, 0.0, 0.0);
         for j in 0..2 {
@@ -633,7 +634,10 @@ impl Plant {
         self.update_switches();
         let inputs = self.step_inputs();
         let model = &self.model;
-        rk4_step(&mut self.y, self.dt, |y| model.derivative(y, &inputs));
+        let t0 = self.time();
+        rk4_step(&mut self.y, t0, self.dt, |t, y| {
+            model.derivative(t, y, &inputs)
+        });
         flush_tiny(&mut self.y);
         self.step_index += 1;
         for d in DriveId::ALL {
@@ -658,11 +662,11 @@ impl Plant {
         self.diverged_at
     }
 
-    /// Terminal voltage applied to a drive's motor at the current state [V].
+    /// Terminal voltage applied to a drive's motor at the current state and time [V].
     pub fn applied_voltage(&self, d: DriveId) -> Ab {
         let inputs = self.step_inputs();
         self.model
-            .terminal(&self.y, d, &inputs.drives[d.index()])
+            .terminal(self.time(), &self.y, d, &inputs.drives[d.index()])
             .u
     }
 
