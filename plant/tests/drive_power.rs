@@ -336,3 +336,85 @@ fn the_drive_holds_against_the_brake_while_it_releases() {
     assert!(w_releasing < 0.5, "held by the brake: {w_releasing} rad/s");
     assert!(w > 5.0, "turns once released: {w} rad/s");
 }
+
+#[test]
+fn undervoltage_trips_only_a_running_drive_and_latches_until_a_reset() {
+    let p = PlantParams::default();
+    let mut plant = Plant::new(&p).unwrap();
+    let mut vf = VoverF { angle: 0.0 };
+    let period = |plant: &mut Plant, slew: VoltageCommand| {
+        for _ in 0..plant.steps_per_period() {
+            if plant.at_control_boundary() {
+                plant.apply_commands([slew, OFF]);
+            }
+            plant.step();
+        }
+    };
+    // A sag below the trip level on a stopped drive: no trip.
+    let sag = p.dc_link.undervoltage_trip_v - 50.0;
+    plant.set_dc_link_voltage(DriveId::Derricking, sag);
+    plant.set_dc_link_voltage(DriveId::Slewing, sag);
+    for _ in 0..100 {
+        period(&mut plant, OFF);
+    }
+    assert_eq!(plant.inverter(DriveId::Derricking).fault(), Fault::None);
+    // Running: trips at once, and stays tripped after the supply has recovered.
+    let c = vf.command(&p, 20.0);
+    period(&mut plant, c);
+    assert_eq!(plant.inverter(DriveId::Slewing).fault(), Fault::Undervoltage);
+    plant.set_dc_link_voltage(DriveId::Slewing, p.slewing_drive.inverter.dc_link_voltage_v);
+    for _ in 0..10 {
+        let c = vf.command(&p, 20.0);
+        period(&mut plant, c);
+    }
+    assert_eq!(plant.inverter(DriveId::Slewing).status(), InverterStatus::Tripped);
+    let reset = VoltageCommand {
+        fault_reset: true,
+        ..OFF
+    };
+    period(&mut plant, reset);
+    let c = vf.command(&p, 20.0);
+    period(&mut plant, c);
+    assert_eq!(plant.inverter(DriveId::Slewing).status(), InverterStatus::Running);
+    assert!(plant.energy_balance().residual_rel().abs() < 1e-7);
+}
+
+#[test]
+fn a_shared_link_is_one_capacitor_for_both_drives() {
+    let mut p = PlantParams::default();
+    p.dc_link.shared = true;
+    let mut plant = Plant::new(&p).unwrap();
+    let grid = GridSource::new(&p.grid);
+    let mut separate = Plant::new(&PlantParams::default()).unwrap();
+    let mut lowest = [f64::MAX; 2];
+    while plant.time() < 2.0 {
+        if plant.at_control_boundary() {
+            let mut c = grid.commands(plant.time());
+            // Only the derricking drive runs: the slewing drive's link feeds it too.
+            c[0] = OFF;
+            plant.apply_commands(c);
+            separate.apply_commands(c);
+        }
+        plant.step();
+        separate.step();
+        let (s, d) = (
+            plant.dc_link_voltage(DriveId::Slewing),
+            plant.dc_link_voltage(DriveId::Derricking),
+        );
+        assert_eq!(s, d, "one link");
+        lowest[0] = lowest[0].min(d);
+        lowest[1] = lowest[1].min(separate.dc_link_voltage(DriveId::Derricking));
+    }
+    // Twice the capacitance under the same load: a shallower dip; the idle drive's link of
+    // separate links does not move.
+    assert!(lowest[0] > lowest[1] + 5.0, "dips {lowest:?}");
+    assert_eq!(
+        separate.dc_link_voltage(DriveId::Slewing),
+        p.slewing_drive.inverter.dc_link_voltage_v
+    );
+    assert!(plant.energy_balance().residual_rel().abs() < 1e-7);
+    // A sag injected on one drive is the sag of both.
+    plant.set_dc_link_voltage(DriveId::Slewing, 450.0);
+    assert!(plant.dc_link_sag_injected(DriveId::Derricking));
+    assert_eq!(plant.dc_link_voltage(DriveId::Derricking), 450.0);
+}
