@@ -76,7 +76,7 @@ const GRAY: (u8, u8, u8) = (140, 140, 140);
 const DARK: (u8, u8, u8) = (20, 20, 20);
 
 /// The figures [`plot_trace`] writes.
-pub const FIGURES: [Figure; 6] = [
+pub const FIGURES: [Figure; 7] = [
     Figure {
         file: "derricking_speeds.png",
         title: "Derricking plane: trolley and load speed (paper Fig. 2)",
@@ -192,6 +192,25 @@ pub const FIGURES: [Figure; 6] = [
             Curve {
                 label: "perpendicular to the boom",
                 source: Source::Column(col::SWAY_PERPENDICULAR),
+                rgb: RED,
+                width: 2,
+            },
+        ],
+    },
+    Figure {
+        file: "dc_link.png",
+        title: "DC-link voltage of the inverters (rectifier, chopper and trips: docs/model.md 7.3)",
+        y_label: "voltage [V]",
+        curves: &[
+            Curve {
+                label: "slewing drive",
+                source: Source::Column(col::SLEW_DC_LINK),
+                rgb: BLUE,
+                width: 2,
+            },
+            Curve {
+                label: "derricking drive",
+                source: Source::Column(col::DERRICK_DC_LINK),
                 rgb: RED,
                 width: 2,
             },

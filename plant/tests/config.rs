@@ -116,3 +116,22 @@ fn physically_absurd_values_are_refused_by_name() {
         assert!(m.contains(field), "{toml:?}: {m}");
     }
 }
+
+#[test]
+fn dc_link_levels_out_of_order_are_refused_by_name() {
+    let m = message("[dc-link]\nchopper-on-v = 850.0\n");
+    assert!(m.contains("dc-link.overvoltage-trip-v"), "{m}");
+    let m = message("[dc-link]\nchopper-off-v = 780.0\n");
+    assert!(m.contains("dc-link.chopper-on-v"), "{m}");
+    let m = message("[dc-link]\nundervoltage-trip-v = 600.0\n");
+    assert!(m.contains("dc-link.undervoltage-trip-v"), "{m}");
+    let m = message("[dc-link]\ncapacitance-f = 0.0\n");
+    assert!(m.contains("dc-link.capacitance-f"), "{m}");
+    let m = message("[slewing-drive]\nbrake-engage-delay-s = -0.1\n");
+    assert!(m.contains("slewing-drive.brake-engage-delay-s"), "{m}");
+    // The old off-state resistance is gone: the inverter is a diode bridge when off.
+    let m = message("[slewing-drive.inverter]\noff-state-resistance-ohm = 10.0\n");
+    assert!(m.contains("off-state-resistance-ohm"), "{m}");
+    let p = load("[dc-link]\nshared = true\ncapacitance-f = 1e-3\n").unwrap();
+    assert!(p.dc_link.shared && p.dc_link.capacitance_f == 1e-3);
+}

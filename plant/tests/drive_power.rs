@@ -131,7 +131,10 @@ fn slewing_deceleration_trips_on_overvoltage_without_chopper_and_not_with_it() {
     // The braking energy went into the resistor and the balance closes with it.
     assert!(e.chopper_j > 100.0, "{e:?}");
     assert!(e.residual_rel().abs() < 1e-7, "{e:?}");
-    assert!(e.motor_input_j < e.input_j, "the motor fed energy back: {e:?}");
+    assert!(
+        e.motor_input_j < e.input_j,
+        "the motor fed energy back: {e:?}"
+    );
 }
 
 #[test]
@@ -204,9 +207,16 @@ fn inverter_off_at_rated_speed_stops_current_and_torque() {
         .filter(|x| x.0 > 0.0 && x.1 != 0.0)
         .map(|x| x.0)
         .fold(0.0, f64::max);
-    assert!(zero_from < tau_r, "current zero from {zero_from} s on (τ_r {tau_r} s)");
+    assert!(
+        zero_from < tau_r,
+        "current zero from {zero_from} s on (τ_r {tau_r} s)"
+    );
     for x in s.iter().filter(|x| x.0 > zero_from + 1e-9) {
-        assert_eq!((x.1, x.2), (0.0, 0.0), "no current, no braking torque: {x:?}");
+        assert_eq!(
+            (x.1, x.2),
+            (0.0, 0.0),
+            "no current, no braking torque: {x:?}"
+        );
     }
     assert!(plant.energy_balance().residual_rel().abs() < 1e-7);
 }
@@ -222,7 +232,10 @@ fn below_the_back_emf_peak_the_diodes_conduct_and_charge_the_link() {
     let m_min = after.iter().map(|x| x.2).fold(0.0, f64::min);
     assert!(i_max > 2.0, "diode current flows: {i_max} A");
     assert!(u_max > v + 20.0, "and charges the link: {u_max} V");
-    assert!(m_min < 0.0, "with a generator's braking torque: {m_min} N·m");
+    assert!(
+        m_min < 0.0,
+        "with a generator's braking torque: {m_min} N·m"
+    );
     assert!(plant.energy_balance().residual_rel().abs() < 1e-7);
 }
 
@@ -307,8 +320,14 @@ fn after_a_trip_the_drive_coasts_until_the_brake_engages() {
     assert!(w0 > 90.0, "tripped at {w0} rad/s");
     // Coasting, the motor side keeps turning with the slewing part (it oscillates on the
     // drive's elasticity); braked, it is stopped within a few ms.
-    assert!(coasting > 0.5 * w0, "coasted at {coasting} rad/s on average");
-    assert!(braked < 0.2 * w0, "braked at once: {braked} rad/s on average");
+    assert!(
+        coasting > 0.5 * w0,
+        "coasted at {coasting} rad/s on average"
+    );
+    assert!(
+        braked < 0.2 * w0,
+        "braked at once: {braked} rad/s on average"
+    );
 }
 
 #[test]
@@ -361,13 +380,19 @@ fn undervoltage_trips_only_a_running_drive_and_latches_until_a_reset() {
     // Running: trips at once, and stays tripped after the supply has recovered.
     let c = vf.command(&p, 20.0);
     period(&mut plant, c);
-    assert_eq!(plant.inverter(DriveId::Slewing).fault(), Fault::Undervoltage);
+    assert_eq!(
+        plant.inverter(DriveId::Slewing).fault(),
+        Fault::Undervoltage
+    );
     plant.set_dc_link_voltage(DriveId::Slewing, p.slewing_drive.inverter.dc_link_voltage_v);
     for _ in 0..10 {
         let c = vf.command(&p, 20.0);
         period(&mut plant, c);
     }
-    assert_eq!(plant.inverter(DriveId::Slewing).status(), InverterStatus::Tripped);
+    assert_eq!(
+        plant.inverter(DriveId::Slewing).status(),
+        InverterStatus::Tripped
+    );
     let reset = VoltageCommand {
         fault_reset: true,
         ..OFF
@@ -375,7 +400,10 @@ fn undervoltage_trips_only_a_running_drive_and_latches_until_a_reset() {
     period(&mut plant, reset);
     let c = vf.command(&p, 20.0);
     period(&mut plant, c);
-    assert_eq!(plant.inverter(DriveId::Slewing).status(), InverterStatus::Running);
+    assert_eq!(
+        plant.inverter(DriveId::Slewing).status(),
+        InverterStatus::Running
+    );
     assert!(plant.energy_balance().residual_rel().abs() < 1e-7);
 }
 

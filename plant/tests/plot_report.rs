@@ -63,6 +63,7 @@ fn plot_writes_every_figure_as_a_png_of_the_documented_size() {
         "power.png",
         "motor_torque.png",
         "motor_current.png",
+        "dc_link.png",
     ] {
         assert!(names.iter().any(|n| n == want), "{want} missing: {names:?}");
     }

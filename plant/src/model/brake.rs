@@ -93,7 +93,10 @@ mod tests {
         use BrakeState::*;
         assert_eq!(
             seen,
-            [Releasing, Releasing, Released, Released, Engaging, Engaging, Engaging, Engaged, Engaged]
+            [
+                Releasing, Releasing, Released, Released, Engaging, Engaging, Engaging, Engaged,
+                Engaged
+            ]
         );
         // Stopping while releasing: engaged at once; running while engaging: released at once.
         let mut b = BrakeTimer::new(3e-3, 2e-3, 1e-3);

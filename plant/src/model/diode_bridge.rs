@@ -89,12 +89,22 @@ pub struct BridgeOutput {
 
 /// Evaluate the bridge at stator current `i1` (in S), link voltage `u_dc`, diode drop `v_f`.
 #[inline(always)]
-pub fn evaluate(c: &Conduction, i1: Ab, back: Ab, sigma_l1: f64, u_dc: f64, v_f: f64) -> BridgeOutput {
+pub fn evaluate(
+    c: &Conduction,
+    i1: Ab,
+    back: Ab,
+    sigma_l1: f64,
+    u_dc: f64,
+    v_f: f64,
+) -> BridgeOutput {
     let s = subspace(c);
     let rails = project(s, rail_voltage(c, u_dc, v_f));
     let back_s = project(s, back);
     // Inside S the rails drive the current; across S the terminal voltage is the induced one.
-    let voltage = [rails[0] + back[0] - back_s[0], rails[1] + back[1] - back_s[1]];
+    let voltage = [
+        rails[0] + back[0] - back_s[0],
+        rails[1] + back[1] - back_s[1],
+    ];
     let di1 = [
         (rails[0] - back_s[0]) / sigma_l1,
         (rails[1] - back_s[1]) / sigma_l1,
@@ -131,14 +141,7 @@ pub fn from_currents(i1: Ab) -> Conduction {
 /// phases whose terminal voltage, with `back` as in [`evaluate`], would leave the rails start
 /// conducting. Returns the stator current projected onto the new subspace (the caller books the
 /// magnetic energy this removes as diode loss).
-pub fn update(
-    c: &mut Conduction,
-    i1: Ab,
-    back: Ab,
-    u_dc: f64,
-    v_f: f64,
-    force_open: bool,
-) -> Ab {
+pub fn update(c: &mut Conduction, i1: Ab, back: Ab, u_dc: f64, v_f: f64, force_open: bool) -> Ab {
     for k in 0..3 {
         if f64::from(c[k]) * dot(AXES[k], i1) <= 0.0 {
             c[k] = 0;
@@ -155,7 +158,10 @@ pub fn update(
     let s = subspace(c);
     let rails = project(s, rail_voltage(c, u_dc, v_f));
     let back_s = project(s, back);
-    let u = [rails[0] + back[0] - back_s[0], rails[1] + back[1] - back_s[1]];
+    let u = [
+        rails[0] + back[0] - back_s[0],
+        rails[1] + back[1] - back_s[1],
+    ];
     let phase: [f64; 3] = std::array::from_fn(|k| dot(AXES[k], u));
     let h = 0.5 * u_dc + v_f;
     let first = (0..3).find(|k| c[*k] != 0);

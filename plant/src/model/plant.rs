@@ -329,7 +329,10 @@ fn rectifier_source(p: &PlantParams, u_nominal: f64) -> f64 {
 
 fn link_switches(p: &PlantParams) -> [LinkSwitches; 2] {
     [
-        LinkSwitches::new(rectifier_source(p, p.slewing_drive.inverter.dc_link_voltage_v)),
+        LinkSwitches::new(rectifier_source(
+            p,
+            p.slewing_drive.inverter.dc_link_voltage_v,
+        )),
         LinkSwitches::new(rectifier_source(
             p,
             p.derricking_drive.inverter.dc_link_voltage_v,
@@ -490,7 +493,10 @@ impl Plant {
 
     /// Whether a supply sag is injected on a drive's link (rectifier source below nominal).
     pub fn dc_link_sag_injected(&self, d: DriveId) -> bool {
-        let nominal = rectifier_source(&self.params, self.params.drive(d).inverter.dc_link_voltage_v);
+        let nominal = rectifier_source(
+            &self.params,
+            self.params.drive(d).inverter.dc_link_voltage_v,
+        );
         self.links[self.model.link_of[d.index()]].source_v < nominal
     }
 

@@ -176,7 +176,12 @@ fn check_drive(c: &mut Check, prefix: &str, d: &DriveParams) {
         ("brake-engage-delay-s", d.brake_engage_delay_s),
         ("brake-release-delay-s", d.brake_release_delay_s),
     ] {
-        c.field(format!("{prefix}{name}"), v, v <= 60.0, "a delay in [0, 60] s");
+        c.field(
+            format!("{prefix}{name}"),
+            v,
+            v <= 60.0,
+            "a delay in [0, 60] s",
+        );
     }
 }
 
