@@ -5,7 +5,9 @@
 //! code's constants): resistance work, the SVPWM voltage limit, the magnetic energy.
 
 use crane_plant::model::idx;
-use crane_plant::model::{DriveId, InductionMachine, Plant, PlantParams, VoltageCommand};
+use crane_plant::model::{
+    DriveId, InductionMachine, Plant, PlantParams, VoltageCommand, VoltageReference,
+};
 use crane_plant::offline::{simulate, GridSource, OfflineOptions};
 
 /// The dissipation accumulators and what they hold.
@@ -76,7 +78,7 @@ fn each_loss_is_non_negative_at_every_step_of_the_paper_scenario() {
 fn rotating(um: f64, f: f64, theta0: f64, t0: f64, t: f64) -> VoltageCommand {
     let th = theta0 + 2.0 * std::f64::consts::PI * f * (t - t0);
     VoltageCommand {
-        voltage: [um * th.cos(), um * th.sin()],
+        reference: VoltageReference::AlphaBetaHold([um * th.cos(), um * th.sin()]),
         enable: true,
         fault_reset: false,
     }
@@ -142,7 +144,7 @@ fn inverter_output_is_limited_to_the_svpwm_linear_range() {
     assert_eq!(p.slewing_drive.inverter.dc_link_voltage_v, 560.0);
     let mut plant = Plant::new(&p).unwrap();
     let big = VoltageCommand {
-        voltage: [600.0, 800.0],
+        reference: VoltageReference::AlphaBetaHold([600.0, 800.0]),
         enable: true,
         fault_reset: false,
     };

@@ -138,13 +138,13 @@ impl VoltageReference {
         }
     }
 
-    /// What the modulator applies over a step at DC-link voltage `dc_link_v` [V].
+    /// What the modulator applies over a step.
     #[inline(always)]
-    pub fn waveform(&self, dc_link_v: f64) -> Waveform {
+    pub fn waveform(&self) -> Waveform {
         match *self {
             Self::AlphaBetaHold(u) => Waveform::Held(u),
             Self::RotatingPhasor(p) => Waveform::Rotating(p),
-            Self::DutyCycles(d) => Waveform::Held(duty_to_alpha_beta(d, dc_link_v)),
+            Self::DutyCycles(d) => Waveform::Duty(d),
         }
     }
 }
@@ -168,16 +168,34 @@ pub enum Waveform {
     Held(Ab),
     /// Rotating continuously.
     Rotating(Phasor),
+    /// Leg duty cycles: the average leg voltages d·u_dc at the actual link voltage.
+    Duty([f64; 3]),
 }
 
 impl Waveform {
-    /// The voltage at simulated time `t` [s].
+    /// The voltage at simulated time `t` [s] and actual DC-link voltage `u_dc` [V], where a
+    /// vector reference (held or rotating) saturates onto the circle `limit_per_volt`·u_dc
+    /// (the modulator's linear range, 1/√3 for SVPWM). Duty cycles need no limit: their
+    /// average voltage lies in the hexagon the link can apply and follows the link voltage.
     #[inline(always)]
-    pub fn at(&self, t: f64) -> Ab {
+    pub fn applied(&self, t: f64, u_dc: f64, limit_per_volt: f64) -> Ab {
         match self {
-            Self::Held(u) => *u,
-            Self::Rotating(p) => p.at(t),
+            Self::Held(u) => limit_to(*u, u_dc * limit_per_volt),
+            Self::Rotating(p) => limit_to(p.at(t), u_dc * limit_per_volt),
+            Self::Duty(d) => duty_to_alpha_beta(*d, u_dc),
         }
+    }
+}
+
+/// `u` scaled onto the circle of radius `limit` if it lies outside.
+#[inline(always)]
+fn limit_to(u: Ab, limit: f64) -> Ab {
+    let mag2 = u[0] * u[0] + u[1] * u[1];
+    if mag2 > limit * limit {
+        let k = limit / mag2.sqrt();
+        [u[0] * k, u[1] * k]
+    } else {
+        u
     }
 }
 
