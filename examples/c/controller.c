@@ -74,14 +74,21 @@ static crane_drive_command vf_drive_step(vf_drive *d, const crane_drive_state *m
     return cmd;
 }
 
-/* The plant's grid as a voltage source: phase peak sqrt(2/3)·U_line, alpha = cos, beta = ±sin
- * with the drive's phase sequence, phase 0 at t = 0 (the expression docs/protocol.md gives). */
+/* The plant's grid as a voltage source: a rotating phasor of phase peak sqrt(2/3)·U_line at
+ * the drive's phase sequence, phase 0 at t = 0, which the plant rotates continuously inside the
+ * period (the expressions of docs/protocol.md 8.13, in their order). */
 static crane_drive_command dol(const controller *c, double t_s, double direction) {
+    crane_drive_command cmd;
     double amplitude = c->dol_line_voltage_v * sqrt(2.0 / 3.0);
     double omega = 2.0 * PI_ * c->dol_frequency_hz;
-    double s = sin(omega * t_s);
-    double co = cos(omega * t_s);
-    return enabled(amplitude * co, direction * amplitude * s);
+    double speed = direction * omega;
+    memset(&cmd, 0, sizeof cmd);
+    cmd.mode = CRANE_COMMAND_MODE_ROTATING_PHASOR;
+    cmd.flags = CRANE_DRIVE_FLAGS_ENABLE;
+    cmd.phasor_amplitude_v = amplitude;
+    cmd.phasor_angle_rad = speed * t_s;
+    cmd.phasor_speed_rad_s = speed;
+    return cmd;
 }
 
 static void stats_update(drive_stats *st, const crane_drive_state *d) {

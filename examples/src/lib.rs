@@ -6,6 +6,7 @@ pub mod motion;
 pub mod stats;
 pub mod vf;
 
+use crane_controller_sdk::answer_drops::DropAnswers;
 use crane_controller_sdk::prelude::*;
 use std::time::Duration;
 
@@ -47,6 +48,14 @@ pub struct CommonArgs {
     /// Zenoh configuration file for --remote (JSON5; the endpoint is laid over it).
     #[arg(long, value_name = "FILE", requires = "remote")]
     pub zenoh_config: Option<std::path::PathBuf>,
+    /// Drop this fraction (0..1) of the answers at random, as a loaded machine would miss
+    /// them: the controller still steps every period, the plant sees no command (tests of the
+    /// plant's behaviour under missing commands).
+    #[arg(long, default_value_t = 0.0)]
+    pub drop_answers: f64,
+    /// Seed of the random answer drops (the same seed drops the same periods).
+    #[arg(long, default_value_t = 1)]
+    pub drop_seed: u64,
 }
 
 /// A controller that aborts the process at a simulated time (`--crash-at`).
@@ -69,6 +78,13 @@ impl<C: Controller> Controller for CrashAt<'_, C> {
             std::process::abort();
         }
         self.inner.step(state)
+    }
+
+    fn answer(&mut self, state: &PlantState) -> Option<DriveCommands> {
+        if state.sim_time_s >= self.at_s {
+            return Some(self.step(state));
+        }
+        self.inner.answer(state)
     }
 
     fn finished(&self, state: &PlantState) -> bool {
@@ -96,15 +112,16 @@ pub fn run_and_report<C: Controller>(
     args: &CommonArgs,
 ) -> anyhow::Result<RunSummary> {
     let opts = args.run_options();
+    let mut dropping = DropAnswers::new(controller, args.drop_answers, args.drop_seed)?;
     let result = match args.crash_at {
         Some(at_s) => {
             let mut crashing = CrashAt {
-                inner: controller,
+                inner: &mut dropping,
                 at_s,
             };
             run_local_or_remote(&mut crashing, args, &opts)?
         }
-        None => run_local_or_remote(controller, args, &opts)?,
+        None => run_local_or_remote(&mut dropping, args, &opts)?,
     };
     let summary = match result {
         Ok(s) => s,
@@ -117,9 +134,10 @@ pub fn run_and_report<C: Controller>(
     if args.json {
         let st = summary.last_state.unwrap_or_default();
         println!(
-            "{{\"periods\":{},\"missed_periods\":{},\"last_period\":{},\"sim_time_s\":{},\"response_p50_ns\":{},\"response_p99_ns\":{}}}",
+            "{{\"periods\":{},\"missed_periods\":{},\"unanswered\":{},\"last_period\":{},\"sim_time_s\":{},\"response_p50_ns\":{},\"response_p99_ns\":{}}}",
             summary.periods,
             summary.missed_periods,
+            summary.unanswered,
             st.period_index,
             st.sim_time_s,
             summary.response_ns.value_at_quantile(0.5),

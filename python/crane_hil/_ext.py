@@ -90,6 +90,22 @@ class DriveCommandExt:
         return cls(u_alpha_v=u_alpha_v, u_beta_v=u_beta_v, flags=DriveFlags.ENABLE)  # type: ignore[call-arg,return-value]
 
     @classmethod
+    def rotating_phasor(
+        cls, amplitude_v: float, angle_rad: float, speed_rad_s: float
+    ) -> DriveCommand:
+        """An enabled drive with a rotating voltage phasor: amplitude [V], angle at the start
+        of the answered period [rad], speed [rad/s] (protocol.md 8.12)."""
+        from ._wire import CommandMode, DriveFlags
+
+        return cls(  # type: ignore[call-arg,return-value]
+            mode=CommandMode.ROTATING_PHASOR,
+            flags=DriveFlags.ENABLE,
+            phasor_amplitude_v=amplitude_v,
+            phasor_angle_rad=angle_rad,
+            phasor_speed_rad_s=speed_rad_s,
+        )
+
+    @classmethod
     def disabled(cls) -> DriveCommand:
         """Inverter off, brake engaged."""
         return cls()  # type: ignore[return-value]

@@ -13,12 +13,12 @@ DURATION_S = "0.2"
 
 
 def grid_voltage(info: ch.PlantInfo, t_s: float, direction: float) -> ch.DriveCommand:
-    # Exactly the f64 expressions of docs/protocol.md 8.12: any other order of operations
-    # (e.g. sqrt(2)/sqrt(3)), or the period's midpoint, changes the last bits.
+    # Exactly the f64 expressions of docs/protocol.md 8.13: any other order of operations
+    # (e.g. sqrt(2)/sqrt(3), or d·(ω·t) instead of (d·ω)·t) changes the last bits.
     u_m = info.grid_line_voltage_v * math.sqrt(2.0 / 3.0)
     omega = 2.0 * math.pi * info.grid_frequency_hz
-    th = omega * t_s
-    return ch.DriveCommand.enabled(u_m * math.cos(th), direction * u_m * math.sin(th))
+    speed = direction * omega
+    return ch.DriveCommand.rotating_phasor(u_m, speed * t_s, speed)
 
 
 def test_dol_lockstep_reproduces_simulate_bit_for_bit(crane_plant, tmp_path):

@@ -5,12 +5,16 @@
 //! in [`identification`]; everything else a user needs is re-exported here, so each type has
 //! one path.
 
+mod brake;
+mod dc_link;
+mod diode_bridge;
 mod drive;
 mod faults;
 pub mod identification;
 mod integrator;
 mod inverter;
 mod mechanics;
+mod modulator;
 mod motor;
 mod outputs;
 pub mod params;
@@ -19,9 +23,14 @@ mod sensors;
 mod state;
 mod validate;
 
+pub use brake::BrakeState;
+pub use dc_link::DcLinkParams;
 pub use integrator::rk4_step;
 pub use inverter::{CommandOutcome, Fault, InverterStage, InverterStatus, VoltageCommand};
 pub use mechanics::{Coordinates, Disturbance};
+pub use modulator::{
+    duty_to_alpha_beta, CommandMode, Phasor, ReferenceError, VoltageReference, Waveform,
+};
 pub use motor::{Ab, InductionMachine, MotorParams, SteadyState};
 pub use outputs::{CraneOutputs, DriveOutputs, EnergyBalance};
 pub use params::PlantParams;

@@ -2,8 +2,10 @@
 
 use super::requests::{CancelTarget, Request};
 use super::sensors::EncoderHealth;
-use crate::model::params::{DriveParams, PlantParams};
-use crate::model::{DriveId, Fault, InverterStatus, VoltageCommand};
+use crate::model::params::{DcLinkParams, DriveParams, PlantParams};
+use crate::model::{
+    CommandMode, DriveId, Fault, InverterStatus, Phasor, VoltageCommand, VoltageReference,
+};
 use crane_controller_sdk::wire::control::control_kind as kind;
 use crane_controller_sdk::wire::controller_to_plant::{command_mode, drive_flags};
 use crane_controller_sdk::wire::plant_info::inverter_model;
@@ -27,27 +29,57 @@ pub fn fault_code(f: Fault) -> u32 {
         Fault::Overcurrent => fault::OVERCURRENT,
         Fault::CommandTimeout => fault::COMMAND_TIMEOUT,
         Fault::LimitSwitch => fault::LIMIT_SWITCH,
+        Fault::Overvoltage => fault::OVERVOLTAGE,
+        Fault::Undervoltage => fault::UNDERVOLTAGE,
     }
 }
 
-/// A drive command as the model's inverter stage takes it. Only the αβ-hold mode is modelled
-/// so far: a command in another mode carries no usable voltage and is rejected like a
-/// non-finite one (previous voltage held).
-pub fn voltage_command(c: &DriveCommand) -> VoltageCommand {
-    let voltage = if c.mode == command_mode::ALPHA_BETA_HOLD {
-        [c.u_alpha_v, c.u_beta_v]
-    } else {
-        [f64::NAN; 2]
+/// A wire command mode this plant does not know.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("command mode {0} is not one of 0 (αβ hold), 1 (rotating phasor), 2 (duty cycles)")]
+pub struct UnknownMode(pub u32);
+
+/// A drive command decoded into the model's typed reference. `answered_start_s` is the
+/// simulated time at the start of the period the command answers: the epoch of a rotating
+/// phasor's angle. The values are checked by the inverter stage (non-finite, negative
+/// amplitude, duty outside 0..1: rejected; oversized: clamped). An unknown mode is an error
+/// unless the command disables the drive (a disabling command is taken whatever its voltage).
+pub fn voltage_command(
+    c: &DriveCommand,
+    answered_start_s: f64,
+) -> Result<VoltageCommand, UnknownMode> {
+    let enable = c.flags & drive_flags::ENABLE != 0;
+    let reference = match c.mode {
+        command_mode::ALPHA_BETA_HOLD => VoltageReference::AlphaBetaHold([c.u_alpha_v, c.u_beta_v]),
+        command_mode::ROTATING_PHASOR => VoltageReference::RotatingPhasor(Phasor {
+            amplitude_v: c.phasor_amplitude_v,
+            angle_rad: c.phasor_angle_rad,
+            speed_rad_s: c.phasor_speed_rad_s,
+            epoch_s: answered_start_s,
+        }),
+        command_mode::DUTY_CYCLES => VoltageReference::DutyCycles([c.duty_a, c.duty_b, c.duty_c]),
+        other if enable => return Err(UnknownMode(other)),
+        _ => VoltageReference::default(),
     };
-    VoltageCommand {
-        voltage,
-        enable: c.flags & drive_flags::ENABLE != 0,
+    Ok(VoltageCommand {
+        reference,
+        enable,
         fault_reset: c.flags & drive_flags::FAULT_RESET != 0,
+    })
+}
+
+/// Wire code of a command mode.
+pub fn command_mode_code(m: CommandMode) -> u32 {
+    match m {
+        CommandMode::AlphaBetaHold => command_mode::ALPHA_BETA_HOLD,
+        CommandMode::RotatingPhasor => command_mode::ROTATING_PHASOR,
+        CommandMode::DutyCycles => command_mode::DUTY_CYCLES,
     }
 }
 
 fn drive_info(
     d: &DriveParams,
+    link: &DcLinkParams,
     grid_direction: f64,
     reduced_inertia: f64,
     reduced_resistance: f64,
@@ -57,7 +89,7 @@ fn drive_info(
         pole_pairs: m.pole_pairs,
         encoder_counts_per_rev: d.encoder_counts_per_rev,
         inverter_model: inverter_model::AVERAGE,
-        dc_link_shared: 0,
+        dc_link_shared: u32::from(link.shared),
         stator_resistance_ohm: m.stator_resistance_ohm,
         rotor_resistance_ohm: m.rotor_resistance_ohm,
         stator_leakage_inductance_h: m.stator_leakage_inductance_h,
@@ -72,20 +104,32 @@ fn drive_info(
         voltage_limit_v: d.inverter.voltage_limit(),
         overcurrent_trip_a: d.inverter.overcurrent_trip_a,
         encoder_speed_window_s: d.encoder_speed_window_s,
-        // Elements the model does not have yet (rotor inertia is lumped into the mechanism's
-        // drive inertia, no DC-link dynamics, chopper, brake delays or switching): 0.
-        rotor_inertia_kgm2: 0.0,
+        rotor_inertia_kgm2: d.rotor_inertia_kgm2,
+        // Elements the model does not have yet (switching): 0.
         grid_direction,
         carrier_frequency_hz: 0.0,
         dead_time_s: 0.0,
-        dc_link_capacitance_f: 0.0,
-        overvoltage_trip_v: 0.0,
-        undervoltage_trip_v: 0.0,
-        chopper_on_v: 0.0,
-        chopper_off_v: 0.0,
-        chopper_resistance_ohm: 0.0,
-        brake_engage_delay_s: 0.0,
-        brake_release_delay_s: 0.0,
+        // A shared link: the one link's capacitance (both inverters' together).
+        dc_link_capacitance_f: link.capacitance_f * if link.shared { 2.0 } else { 1.0 },
+        overvoltage_trip_v: link.overvoltage_trip_v,
+        undervoltage_trip_v: link.undervoltage_trip_v,
+        chopper_on_v: if link.chopper_enabled {
+            link.chopper_on_v
+        } else {
+            0.0
+        },
+        chopper_off_v: if link.chopper_enabled {
+            link.chopper_off_v
+        } else {
+            0.0
+        },
+        chopper_resistance_ohm: if link.chopper_enabled {
+            link.chopper_resistance_ohm
+        } else {
+            0.0
+        },
+        brake_engage_delay_s: d.brake_engage_delay_s,
+        brake_release_delay_s: d.brake_release_delay_s,
     }
 }
 
@@ -113,12 +157,14 @@ pub fn plant_info(p: &PlantParams, clock_mode: u32, wait_mode: u32, timeout_s: f
         plant_pid: u64::from(std::process::id()),
         slewing: drive_info(
             s,
+            &p.dc_link,
             p.grid.slewing_direction,
             slew_inertia,
             p.resistance.slewing_torque_nm / (s.gear_ratio * s.gear_efficiency),
         ),
         derricking: drive_info(
             d,
+            &p.dc_link,
             p.grid.derricking_direction,
             derrick_inertia,
             p.resistance.trolley_force_n * r / (d.gear_ratio * d.gear_efficiency),
