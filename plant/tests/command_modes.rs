@@ -23,7 +23,10 @@ fn params(control_period_s: f64) -> PlantParams {
 /// The DOL start for `DURATION_S` with each period's command made by `reference(t_k, d)`;
 /// returns the plant.
 fn run(control_period_s: f64, reference: impl Fn(f64, f64) -> VoltageReference) -> Plant {
-    let p = params(control_period_s);
+    run_with(params(control_period_s), reference)
+}
+
+fn run_with(p: PlantParams, reference: impl Fn(f64, f64) -> VoltageReference) -> Plant {
     let mut plant = Plant::new(&p).unwrap();
     let dirs = [p.grid.slewing_direction, p.grid.derricking_direction];
     for _ in 0..(DURATION_S / DT_S).round() as u64 {
@@ -122,10 +125,17 @@ fn duty_cycles_apply_their_clarke_voltage_and_the_energy_balance_closes() {
         let common = 0.5 - 0.5 * (hi + lo) / u_dc;
         VoltageReference::DutyCycles(phase.map(|v| common + v / u_dc))
     };
-    let by_duty = run(100e-6, duty);
-    let by_vector = run(100e-6, held);
+    // Duty cycles give d·u_dc at the actual link voltage, a held vector does not depend on it:
+    // compare them on a stiff link (1000 F: the inrush moves it by millivolts, 1e-5 relative).
+    let stiff = || {
+        let mut p = params(100e-6);
+        p.dc_link.capacitance_f = 1e3;
+        p
+    };
+    let by_duty = run_with(stiff(), duty);
+    let by_vector = run_with(stiff(), held);
     let gap = current_gap(&by_duty, &by_vector);
-    assert!(gap < 1e-6, "{gap} A");
+    assert!(gap < 2e-3, "{gap} A");
     for plant in [&by_duty, &run(100e-6, phasor)] {
         let e = plant.energy_balance();
         assert!(e.residual_rel().abs() < 1e-7, "{e:?}");

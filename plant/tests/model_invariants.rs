@@ -181,6 +181,11 @@ fn small_free_sway_has_the_pendulum_period() {
 fn state_after(dt: f64, duration: f64) -> StateVector {
     let mut p = PlantParams::default();
     p.simulation.dt_s = dt;
+    // A stiff DC link (1 F: the inrush moves it by about a volt), so that the modulator does not
+    // saturate: entering and leaving saturation inside a step is a kink of the terminal
+    // voltage, where RK4 is locally second order (with the default 680 µF link the inrush
+    // saturates it for milliseconds and the ratio falls to about 7).
+    p.dc_link.capacitance_f = 1.0;
     *offline(&p, duration).plant.state()
 }
 

@@ -456,10 +456,13 @@ fn command_modes_are_decoded_checked_and_reported() {
     let st = rt.state();
     assert_eq!(st.slewing.command_flags, flags::CLAMPED);
     assert_eq!(rt.counters().clamped_commands, 2);
+    // Saturated onto u_dc/√3 of the actual link voltage at the state's instant (the link has
+    // sagged a little below the nominal 560 V under the earlier commands).
     let u = st.slewing.u_alpha_v.hypot(st.slewing.u_beta_v);
+    let actual = st.slewing.dc_link_true_voltage_v / 3f64.sqrt();
     assert!(
-        (u - limit).abs() < 1e-9 * limit,
-        "{u} V against the limit {limit} V"
+        (u - actual).abs() < 1e-9 * actual && actual < limit && actual > 0.99 * limit,
+        "{u} V against the actual limit {actual} V (nominal {limit} V)"
     );
 
     let unknown = DriveCommand {

@@ -147,8 +147,12 @@ impl InverterStage {
                 ..cmd
             });
         }
-        let (reference, clamped) = cmd.reference.limited(self.limit);
-        let checked = VoltageCommand { reference, ..cmd };
+        // The reference is kept as sent: the modulator saturates it onto u_dc/√3 of the actual
+        // link voltage at every instant (`StageOutput::voltage`), so a phasor whose amplitude
+        // the link cannot hold during a sag gets it back when the link recovers. Whether it is
+        // beyond the limit at the sampling instant is what the command's outcome reports.
+        let clamped = cmd.reference.limited(self.limit).1;
+        let checked = cmd;
         let outcome = if clamped {
             CommandOutcome::Clamped
         } else {
@@ -297,16 +301,14 @@ mod tests {
         let mut s = stage();
         assert_eq!(s.apply(on(100.0)), CommandOutcome::Applied);
         assert_eq!(s.apply(on(1e6)), CommandOutcome::Clamped);
-        assert_eq!(
-            s.output(),
-            StageOutput::Voltage(Waveform::Held([s.voltage_limit(), 0.0]))
-        );
+        let applied = |s: &InverterStage| s.output().voltage(s.dc_link_voltage(), 0.0);
+        let limit = s.voltage_limit();
+        assert!((applied(&s).unwrap()[0] - limit).abs() < 1e-9 * limit);
         assert_eq!(s.apply(on(f64::NAN)), CommandOutcome::Rejected);
         // The previous (clamped) voltage is held.
-        assert_eq!(
-            s.output(),
-            StageOutput::Voltage(Waveform::Held([s.voltage_limit(), 0.0]))
-        );
+        assert!((applied(&s).unwrap()[0] - limit).abs() < 1e-9 * limit);
+        // Saturation follows the actual link: at half the link voltage, half the limit.
+        assert!((s.output().voltage(0.5 * s.dc_link_voltage(), 0.0).unwrap()[0] - 0.5 * limit).abs() < 1e-9 * limit);
         // A disabling command is taken whatever its voltage.
         let off = VoltageCommand {
             reference: VoltageReference::AlphaBetaHold([f64::NAN, 0.0]),
