@@ -449,11 +449,15 @@ fn a_python_controller_runs_from_a_scenario() {
         .args(["-c", probe])
         .output()
         .is_ok_and(|o| o.status.success() && stdout(&o).trim() == "0.10.0");
-    assert!(
-        ok,
-        "python3 with the iceoryx2 0.10.0 bindings is needed: pip install -r \
-         examples/python/requirements.txt"
-    );
+    if !ok {
+        let what = "python3 with the iceoryx2 0.10.0 bindings is needed: pip install ./python";
+        // Skip on a developer machine, fail under CI (as tests/tests/python.rs).
+        if std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false") {
+            panic!("{what}");
+        }
+        eprintln!("SKIPPED: {what}");
+        return;
+    }
     let inst = Instance::new("check-py");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/python/vf_controller.py");
     // A descheduled Python process must not trip the drive: lockstep results do not depend

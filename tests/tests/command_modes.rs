@@ -23,6 +23,9 @@ const LOCKSTEP_BAND_RAD_S: f64 = 0.03;
 /// loaded machine, and whose encoder speed is compared [rad/s].
 const REALTIME_BAND_RAD_S: f64 = 0.5;
 
+/// How many control periods the real-time run's alignment with the lockstep run may be off.
+const ALIGN: usize = 50;
+
 /// Records the true rotor speeds and current magnitudes the controller is given.
 struct Recorder<C> {
     inner: C,
@@ -235,13 +238,21 @@ fn realtime_vf_with_30_percent_lost_answers_keeps_running() {
     let first = periods - answered;
     let base = run(VfCommandMode::RotatingPhasor, 0.0);
     let last = (stats["sim_time_s"].as_f64().unwrap() / 1e-4).round() as u64;
-    let reference = base.encoder[(last - first) as usize];
+    // The alignment is known only to a few periods: answers dropped before the first one the
+    // plant sees, and late answers, shift the controller's timeline against the plant's. The
+    // speed is compared with the reference's range over ±ALIGN periods around the estimate.
+    let at = (last - first) as usize;
+    let window = &base.encoder[at.saturating_sub(ALIGN)..(at + ALIGN + 1).min(base.encoder.len())];
     for (k, drive) in ["slewing", "derricking"].into_iter().enumerate() {
         let speed = stats[drive]["final_speed_rad_s"].as_f64().unwrap();
+        let lo = window.iter().map(|e| e[k]).fold(f64::INFINITY, f64::min);
+        let hi = window
+            .iter()
+            .map(|e| e[k])
+            .fold(f64::NEG_INFINITY, f64::max);
         assert!(
-            (speed - reference[k]).abs() < REALTIME_BAND_RAD_S,
-            "{drive}: {speed} rad/s against {} rad/s (lockstep, no drops)",
-            reference[k]
+            speed > lo - REALTIME_BAND_RAD_S && speed < hi + REALTIME_BAND_RAD_S,
+            "{drive}: {speed} rad/s against {lo}..{hi} rad/s (lockstep, no drops, ±{ALIGN} periods)"
         );
     }
 }

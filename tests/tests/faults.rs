@@ -3,7 +3,7 @@
 
 use crane_controller_sdk::prelude::*;
 use crane_controller_sdk::wire::control::{control_status, crane_injected, injected};
-use crane_controller_sdk::wire::plant_to_controller::plant_flags;
+use crane_controller_sdk::wire::plant_to_controller::{plant_flags, status};
 use crane_controller_sdk::wire::ControlRequest;
 use crane_hil_tests::{
     assert_identical_traces, bin, read_json, replay, stderr, stdout, wait_for_state, Instance,
@@ -90,11 +90,24 @@ fn injected_faults_act_on_the_plant_and_show_in_the_state() {
         s.slewing.injected_faults & injected::DC_LINK_SAG != 0
     })
     .unwrap();
-    assert_eq!(s.slewing.dc_link_voltage_v, 300.0);
+    // The request sets the link to 300 V at once and lowers the rectifier's source to hold it
+    // there at no load; by the first state that shows it, the link has evolved for part of a
+    // period under the drive's load.
+    let link = s.slewing.dc_link_true_voltage_v;
+    assert!((link - 300.0).abs() < 15.0, "link {link} V after the sag");
+    // Running: the modulator's u_dc/√3; off (tripped by an earlier fault): the diode bridge's
+    // hexagon vertex, (2/3)·(u_dc + two diode drops of 1 V).
     let u = s.slewing.u_alpha_v.hypot(s.slewing.u_beta_v);
+    // (+1 %: a blocking phase may overshoot its rail within one plant step.)
+    let bound = if s.slewing.status == status::RUNNING {
+        link / 3f64.sqrt()
+    } else {
+        2.0 / 3.0 * (link + 2.0) * 1.01
+    };
     assert!(
-        u <= 300.0 / 3f64.sqrt() * (1.0 + 1e-12),
-        "applied {u} V within the sagged limit"
+        u <= bound * (1.0 + 1e-12),
+        "applied {u} V within the sagged link's {bound} V (status {})",
+        s.slewing.status
     );
 
     // Frozen encoder: the reading stops while the rotor turns.

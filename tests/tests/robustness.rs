@@ -130,11 +130,24 @@ fn assert_state_sane(st: &PlantState, limit: f64) {
                 st.period_index
             );
         }
+        // Running, the modulator's limit is u_dc/√3 of the actual link voltage (above the
+        // nominal limit while regeneration charges the link, below it in a sag). Off, the
+        // terminals are a diode bridge: no line-to-line voltage beyond the link plus two diode
+        // drops (1 V each by default), so at most a hexagon vertex, (2/3)·(u_dc + 2 V).
         let u = d.u_alpha_v.hypot(d.u_beta_v);
+        let u_dc = d.dc_link_true_voltage_v;
+        // (A blocking diode's phase may overshoot its rail by what the induced voltage rises
+        // within one plant step: the bridge updates its conduction at step boundaries; 1 %.)
+        let bound = if d.status == status::RUNNING {
+            u_dc / 3f64.sqrt()
+        } else {
+            2.0 / 3.0 * (u_dc + 2.0) * 1.01
+        };
         assert!(
-            u <= limit * (1.0 + 1e-12),
-            "period {}: {drive} applies {u} V > limit {limit} V",
-            st.period_index
+            u <= bound * (1.0 + 1e-12),
+            "period {}: {drive} (status {}) applies {u} V > {bound} V at a {u_dc} V link (nominal limit {limit} V)",
+            st.period_index,
+            d.status
         );
     }
 }
@@ -406,8 +419,14 @@ fn fuzzed_commands_are_counted_exactly_and_never_corrupt_the_plant() {
             send(&c, &mut sent);
         }
         let c = fuzz_command(&mut rng, limit, k, &mut sent);
+        // The answer is checked against u_dc/√3 of each link's voltage at the instant it is
+        // applied: in lockstep, the instant of this state (the links move with the load).
+        let applied_limits = [
+            st.slewing.dc_link_true_voltage_v / 3f64.sqrt(),
+            st.derricking.dc_link_true_voltage_v / 3f64.sqrt(),
+        ];
         for (i, d) in [&c.slewing, &c.derricking].into_iter().enumerate() {
-            let o = expected_outcome(d, limits[i]);
+            let o = expected_outcome(d, applied_limits[i]);
             match o {
                 Outcome::Rejected => sent.rejected += 1,
                 Outcome::Clamped => sent.clamped += 1,

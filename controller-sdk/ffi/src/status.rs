@@ -126,6 +126,10 @@ impl From<ConnectError> for Failure {
             ConnectError::EventSocket { .. } | ConnectError::Transport { .. } => {
                 CraneStatus::Transport
             }
+            // Remote connections (Zenoh) are not part of the C API; mapped for completeness.
+            ConnectError::BridgeNotFound { .. } => CraneStatus::PlantNotRunning,
+            ConnectError::Refused { .. } => CraneStatus::Refused,
+            ConnectError::Network { .. } => CraneStatus::Transport,
         };
         Self::from_error(status, &e)
     }
@@ -135,7 +139,10 @@ impl From<ReceiveError> for Failure {
     fn from(e: ReceiveError) -> Self {
         let status = match &e {
             ReceiveError::PlantGone { .. } => CraneStatus::Timeout,
-            ReceiveError::Transport { .. } => CraneStatus::Transport,
+            ReceiveError::Transport { .. }
+            | ReceiveError::InvalidPayload { .. }
+            | ReceiveError::Network { .. } => CraneStatus::Transport,
+            ReceiveError::Released { .. } => CraneStatus::Timeout,
         };
         Self::from_error(status, &e)
     }
@@ -145,7 +152,7 @@ impl From<SendError> for Failure {
     fn from(e: SendError) -> Self {
         let status = match &e {
             SendError::NotAController { .. } => CraneStatus::NotAController,
-            SendError::Transport { .. } => CraneStatus::Transport,
+            SendError::Transport { .. } | SendError::Network { .. } => CraneStatus::Transport,
         };
         Self::from_error(status, &e)
     }

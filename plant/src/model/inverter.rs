@@ -1,9 +1,10 @@
 //! Average-value inverter stage of one drive: a voltage reference (in one of the command modes
-//! of [`super::modulator`]) is taken once per control period, checked, limited to what the DC
-//! link can apply (|u| ≤ u_dc/√3 at the link voltage of the sampling instant) and kept until
-//! the next period; optionally one period late. Inside the period the applied voltage is
-//! limited again to the actual link voltage. Faults latch like a real drive's. With its gates
-//! off the stage is a diode bridge (`diode_bridge.rs`).
+//! of [`super::modulator`]) is taken once per control period, checked, and kept as sent until
+//! the next period; optionally one period late. Whether it lies beyond u_dc/√3 of the link
+//! voltage at the sampling instant is the command's outcome (`Clamped`); the modulator
+//! saturates it onto u_dc/√3 of the actual link voltage at every instant inside the period
+//! (`StageOutput::voltage`). Faults latch like a real drive's. With its gates off the stage is
+//! a diode bridge (`diode_bridge.rs`).
 
 use super::modulator::{CommandMode, VoltageReference, Waveform};
 use super::motor::Ab;
@@ -308,7 +309,10 @@ mod tests {
         // The previous (clamped) voltage is held.
         assert!((applied(&s).unwrap()[0] - limit).abs() < 1e-9 * limit);
         // Saturation follows the actual link: at half the link voltage, half the limit.
-        assert!((s.output().voltage(0.5 * s.dc_link_voltage(), 0.0).unwrap()[0] - 0.5 * limit).abs() < 1e-9 * limit);
+        assert!(
+            (s.output().voltage(0.5 * s.dc_link_voltage(), 0.0).unwrap()[0] - 0.5 * limit).abs()
+                < 1e-9 * limit
+        );
         // A disabling command is taken whatever its voltage.
         let off = VoltageCommand {
             reference: VoltageReference::AlphaBetaHold([f64::NAN, 0.0]),

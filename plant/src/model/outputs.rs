@@ -92,14 +92,14 @@ impl Plant {
         let y = self.state();
         let drive = &self.model().drives[d.index()];
         let (i1, psi2) = (stator_current(y, d), rotor_flux(y, d));
-        let u = self.applied_voltage(d);
+        let (u, power_w) = self.terminal_now(d);
         let c = d.coordinate();
         DriveOutputs {
             stator_current: i1,
             rotor_flux: psi2,
             voltage: u,
             torque_nm: drive.machine.torque(i1, psi2),
-            power_w: drive.machine.input_power(u, i1),
+            power_w,
             rotor_angle_rad: drive.train.ratio * y[c],
             rotor_speed_rad_s: drive.train.ratio * y[idx::RATE + c],
         }

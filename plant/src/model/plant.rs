@@ -478,9 +478,11 @@ impl Plant {
         self.step_index / self.steps_per_period
     }
 
-    /// Hand both drives the commands of a new control period; each is limited to u_dc/√3 of
-    /// its link's voltage now. Closes the chopper-duty window of the period that ended.
-    pub fn apply_commands(&mut self, cmds: [VoltageCommand; 2]) -> [CommandOutcome; 2] {
+    /// At a control-period boundary, before any command of the new period: closes the
+    /// chopper-duty and rectifier-current windows of the period that ended and sets each
+    /// inverter's voltage limit (the clamp of the period's command) to u_dc/√3 of its link's
+    /// voltage now. Call it at every boundary, also when no command comes.
+    pub fn begin_control_period(&mut self) {
         for j in 0..2 {
             self.links[j].close_period();
         }
@@ -488,6 +490,12 @@ impl Plant {
             let u = self.dc_link_voltage(d);
             self.inverters[d.index()].follow_dc_link(u);
         }
+    }
+
+    /// Begin a control period ([`Plant::begin_control_period`]) and hand both drives its
+    /// commands.
+    pub fn apply_commands(&mut self, cmds: [VoltageCommand; 2]) -> [CommandOutcome; 2] {
+        self.begin_control_period();
         [
             self.inverters[0].apply(cmds[0]),
             self.inverters[1].apply(cmds[1]),
@@ -693,10 +701,20 @@ impl Plant {
 
     /// Terminal voltage applied to a drive's motor at the current state and time [V].
     pub fn applied_voltage(&self, d: DriveId) -> Ab {
+        self.terminal_now(d).0
+    }
+
+    /// Terminal voltage [V] and electrical input power [W] of a drive's motor now, as the
+    /// derivative books them: (3/2)·u·i1 plus the iron loss while the inverter runs (none
+    /// while it is off).
+    pub fn terminal_now(&self, d: DriveId) -> (Ab, f64) {
         let inputs = self.step_inputs();
-        self.model
-            .terminal(self.time(), &self.y, d, &inputs.drives[d.index()])
-            .u
+        let term = self
+            .model
+            .terminal(self.time(), &self.y, d, &inputs.drives[d.index()]);
+        let i1 = stator_current(&self.y, d);
+        let p = 1.5 * (term.u[0] * i1[0] + term.u[1] * i1[1]) + term.iron_loss;
+        (term.u, p)
     }
 
     /// Energy the freewheeling and rectifier diodes lost in conduction stops [J].

@@ -308,6 +308,7 @@ impl Runtime {
     /// the watchdog, record the period, and advance its plant steps (Table 1, trace).
     pub fn close_period(&mut self, liveness: Liveness) -> Result<Closed, RuntimeError> {
         let period = self.plant.period_index();
+        self.plant.begin_control_period();
         let (applied, trips) =
             self.rules
                 .close(&mut self.plant, period, liveness, &mut self.counters);
@@ -322,6 +323,7 @@ impl Runtime {
         trips: [bool; 2],
     ) -> Result<Closed, RuntimeError> {
         let period = self.plant.period_index();
+        self.plant.begin_control_period();
         if let Some(cmd) = command {
             self.rules
                 .apply(&mut self.plant, cmd, period, &mut self.counters);
