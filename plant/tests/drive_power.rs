@@ -20,7 +20,10 @@ impl VoverF {
     fn command(&mut self, p: &PlantParams, f: f64) -> VoltageCommand {
         let u = p.grid.amplitude() * f / 50.0 + 8.0;
         let c = VoltageCommand {
-            reference: VoltageReference::AlphaBetaHold([u * self.angle.cos(), u * self.angle.sin()]),
+            reference: VoltageReference::AlphaBetaHold([
+                u * self.angle.cos(),
+                u * self.angle.sin(),
+            ]),
             enable: true,
             fault_reset: false,
         };

@@ -1,8 +1,8 @@
 //! Command-line interface: one file per subcommand.
 
 mod bench;
-mod check;
 mod bridge;
+mod check;
 mod demo;
 mod fault;
 mod iox2_config;

@@ -8,6 +8,7 @@
 use super::modulator::{CommandMode, VoltageReference, Waveform};
 use super::motor::Ab;
 use super::params::InverterParams;
+use super::switching::Legs;
 
 /// A stator voltage reference for one drive, as a controller sends it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -256,6 +257,8 @@ impl InverterStage {
 pub enum StageOutput {
     /// The modulator's voltage, held, rotating or from duty cycles [V].
     Voltage(Waveform),
+    /// Switching inverter between two edges: each leg on a rail (or on a diode in dead time).
+    Legs(Legs),
     /// Gates off: the freewheeling diodes between the terminals and the DC link.
     Off,
 }
@@ -269,13 +272,14 @@ impl StageOutput {
     pub fn voltage(&self, u_dc: f64, t: f64) -> Option<Ab> {
         match *self {
             StageOutput::Voltage(w) => Some(w.applied(t, u_dc.max(0.0), FRAC_1_SQRT_3)),
+            StageOutput::Legs(l) => Some(l.voltage(u_dc)),
             StageOutput::Off => None,
         }
     }
 }
 
 /// 1/√3: the SVPWM linear limit per volt of DC link.
-const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
+pub const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
 
 #[cfg(test)]
 mod tests {
@@ -308,7 +312,10 @@ mod tests {
         // The previous (clamped) voltage is held.
         assert!((applied(&s).unwrap()[0] - limit).abs() < 1e-9 * limit);
         // Saturation follows the actual link: at half the link voltage, half the limit.
-        assert!((s.output().voltage(0.5 * s.dc_link_voltage(), 0.0).unwrap()[0] - 0.5 * limit).abs() < 1e-9 * limit);
+        assert!(
+            (s.output().voltage(0.5 * s.dc_link_voltage(), 0.0).unwrap()[0] - 0.5 * limit).abs()
+                < 1e-9 * limit
+        );
         // A disabling command is taken whatever its voltage.
         let off = VoltageCommand {
             reference: VoltageReference::AlphaBetaHold([f64::NAN, 0.0]),

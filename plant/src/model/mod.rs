@@ -21,6 +21,7 @@ pub mod params;
 mod plant;
 mod sensors;
 mod state;
+mod switching;
 mod validate;
 
 pub use brake::BrakeState;
@@ -33,8 +34,10 @@ pub use modulator::{
 };
 pub use motor::{Ab, InductionMachine, MotorParams, SteadyState};
 pub use outputs::{CraneOutputs, DriveOutputs, EnergyBalance};
+pub use params::InverterModel;
 pub use params::PlantParams;
 pub use plant::{Model, Plant};
 pub use sensors::{phase_currents, Encoder, MAX_WINDOW};
 pub use state::{idx, rotor_flux, stator_current, DriveId, StateVector, DOF, N};
+pub use switching::{svpwm_duties, Legs, PeriodAverages, SwitchingModulator};
 pub use validate::{fastest_mode, validate, ParamError, STABILITY_MARGIN};

@@ -215,10 +215,31 @@ impl Default for DriveParams {
     }
 }
 
-/// Average-value inverter stage.
+/// Which inverter model a drive has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InverterModel {
+    /// Average-value model: the commanded voltage, limited, is applied continuously.
+    #[default]
+    Average,
+    /// Switching two-level inverter: symmetric triangular carrier, dead time, exact edges.
+    Switching,
+}
+
+/// Inverter stage (average-value or switching, `model`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct InverterParams {
+    /// Inverter model: "average" (the commanded voltage, limited, applied continuously) or
+    /// "switching" (two-level PWM with a symmetric triangular carrier and dead time).
+    pub model: InverterModel,
+    /// Switching model: carrier frequency f_c [Hz]; a whole multiple of the control rate
+    /// 1/control-period-s (one duty-cycle update per carrier period, the first at the control
+    /// boundary). Unused by the average model.
+    pub carrier_frequency_hz: f64,
+    /// Switching model: dead time t_d per switching edge [s] (on-delay of the switch turning on;
+    /// the leg follows the freewheeling diode of the phase current meanwhile). 0..T_c/4.
+    pub dead_time_s: f64,
     /// Nominal DC-link voltage [V]: the rectifier's no-load output and the link's initial
     /// voltage. The stator voltage vector is limited to |u| ≤ u_dc/√3 of the actual link
     /// voltage (linear space-vector modulation).
@@ -233,6 +254,9 @@ pub struct InverterParams {
 impl Default for InverterParams {
     fn default() -> Self {
         Self {
+            model: InverterModel::Average,
+            carrier_frequency_hz: 10e3,
+            dead_time_s: 2e-6,
             dc_link_voltage_v: 560.0,
             one_period_delay: false,
             overcurrent_trip_a: 120.0,

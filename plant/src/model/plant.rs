@@ -8,11 +8,14 @@ use super::drive::DriveTrain;
 use super::integrator::rk4_step;
 use super::inverter::{
     CommandOutcome, Fault, InverterStage, InverterStatus, StageOutput, VoltageCommand,
+    FRAC_1_SQRT_3,
 };
 use super::mechanics::{CraneMechanics, Disturbance};
+use super::modulator::Waveform;
 use super::motor::{Ab, InductionMachine};
-use super::params::{DriveParams, PlantParams};
+use super::params::{DriveParams, InverterModel, PlantParams};
 use super::state::{idx, rotor_flux, stator_current, DriveId, StateVector, DOF};
+use super::switching::{svpwm_duties, Legs, PeriodAverages, SwitchingModulator};
 use super::validate::{validate, ParamError};
 
 /// One drive's motor and drive train.
@@ -137,6 +140,9 @@ impl Model {
         let (i1, psi2) = (stator_current(y, d), rotor_flux(y, d));
         let omega_m = drive.train.motor_speed(y[idx::RATE + d.coordinate()]);
         let u_dc = y[idx::U_DC + self.link_of[k]];
+        if let StageOutput::Legs(legs) = &input.stage {
+            return Self::switching_terminal(drive, legs, i1, psi2, omega_m, u_dc, input);
+        }
         match input.stage.voltage(u_dc, t) {
             Some(mut u) => {
                 let mut rates = drive.machine.rates(i1, psi2, u, omega_m);
@@ -175,6 +181,50 @@ impl Model {
                     link_current: b.link_current,
                 }
             }
+        }
+    }
+
+    /// Terminal of a running switching inverter between two edges: the leg voltages (rails and
+    /// dead-time diodes) applied to the motor; the link supplies Σ_k high_k·i_k of the terminal
+    /// currents (winding plus iron branch), the dead-time diodes dissipate −Σ_k v_d,k·i_k, so
+    /// that u_dc·i_link = (3/2)·u·i1 + iron loss + diode loss holds at every instant.
+    #[inline(always)]
+    fn switching_terminal(
+        drive: &Drive,
+        legs: &Legs,
+        i1: Ab,
+        psi2: Ab,
+        omega_m: f64,
+        u_dc: f64,
+        input: &DriveInput,
+    ) -> Terminal {
+        let m = &drive.machine;
+        let mut u = legs.voltage(u_dc);
+        let mut rates = m.rates(i1, psi2, u, omega_m);
+        if input.phase_a_open {
+            u[0] = m.r1 * i1[0] + m.kr * rates.dpsi2[0];
+            rates.di1[0] = 0.0;
+        }
+        let line = [i1[0] + m.g_fe * u[0], i1[1] + m.g_fe * u[1]];
+        let (link, diode_loss) = legs.link_current_and_diode_loss(line);
+        let link_current = if input.phase_a_open {
+            // The open leg carries no current: the link supplies what the motor and the
+            // diodes take.
+            if u_dc > 0.0 {
+                (m.input_power(u, i1) + diode_loss) / u_dc
+            } else {
+                0.0
+            }
+        } else {
+            link
+        };
+        Terminal {
+            u,
+            di1: rates.di1,
+            dpsi2: rates.dpsi2,
+            diode_loss,
+            iron_loss: m.iron_loss(u),
+            link_current,
         }
     }
 
@@ -326,6 +376,22 @@ pub struct Plant {
     /// Chopper, duty and rectifier source of each DC link.
     pub(super) links: [LinkSwitches; 2],
     diverged_at: Option<u64>,
+    /// The switching modulator of each drive with `inverter.model = "switching"`.
+    switching: [Option<SwitchingModulator>; 2],
+}
+
+fn switching(p: &PlantParams) -> [Option<SwitchingModulator>; 2] {
+    let m = |d: &DriveParams| {
+        (d.inverter.model == InverterModel::Switching).then(|| {
+            SwitchingModulator::new(
+                &d.inverter,
+                p.simulation.dt_s,
+                u64::from(p.simulation.steps_per_period()),
+                p.dc_link.diode_forward_voltage_v,
+            )
+        })
+    };
+    [m(&p.slewing_drive), m(&p.derricking_drive)]
 }
 
 fn brakes(p: &PlantParams) -> [BrakeTimer; 2] {
@@ -392,6 +458,7 @@ impl Plant {
             brakes: brakes(params),
             links: link_switches(params),
             diverged_at: None,
+            switching: switching(params),
         })
     }
 
@@ -440,6 +507,7 @@ impl Plant {
         self.brakes = brakes(&self.params);
         self.links = link_switches(&self.params);
         self.diverged_at = None;
+        self.switching = switching(&self.params);
     }
 
     /// Steps taken.
@@ -570,7 +638,14 @@ impl Plant {
     /// The inputs held over the next step.
     pub fn step_inputs(&self) -> StepInputs {
         let input = |k: usize| DriveInput {
-            stage: self.inverters[k].output(),
+            stage: match (&self.switching[k], self.inverters[k].output()) {
+                // The period-average voltage of the carrier period in force (the step replaces
+                // it by the legs between the edges).
+                (Some(m), StageOutput::Voltage(_)) => {
+                    StageOutput::Voltage(Waveform::Duty(m.duty()))
+                }
+                (_, out) => out,
+            },
             conduction: self.conduction[k],
             brake: self.brakes[k].state().holds(),
             phase_a_open: self.inverters[k].phase_a_open(),
@@ -662,11 +737,24 @@ impl Plant {
     pub fn step(&mut self) {
         self.update_switches();
         let inputs = self.step_inputs();
-        let model = &self.model;
         let t0 = self.time();
-        rk4_step(&mut self.y, t0, self.dt, |t, y| {
-            model.derivative(t, y, &inputs)
-        });
+        let mut switching = [false; 2];
+        for k in 0..2 {
+            if let Some(m) = self.switching[k].as_mut() {
+                switching[k] = self.inverters[k].status() == InverterStatus::Running;
+                if !switching[k] {
+                    m.stop();
+                }
+            }
+        }
+        if switching == [false; 2] {
+            let model = &self.model;
+            rk4_step(&mut self.y, t0, self.dt, |t, y| {
+                model.derivative(t, y, &inputs)
+            });
+        } else {
+            self.integrate_between_edges(inputs, t0, switching);
+        }
         flush_tiny(&mut self.y);
         self.step_index += 1;
         for d in DriveId::ALL {
@@ -682,6 +770,93 @@ impl Plant {
         }
         if self.diverged_at.is_none() && !self.y.as_slice().iter().all(|v| v.is_finite()) {
             self.diverged_at = Some(self.step_index);
+        }
+    }
+
+    /// One plant step with switching inverters: split at every switching edge (and carrier
+    /// period boundary) of the running switching drives, so that each RK4 step integrates a
+    /// smooth right-hand side; the legs of a sub-interval are those at its midpoint, a leg in
+    /// dead time takes the diode of its phase current at the sub-interval's start. Breakpoints
+    /// closer than 1e-9·dt to each other or to the step end are merged. No allocation.
+    fn integrate_between_edges(&mut self, mut inputs: StepInputs, t0: f64, switching: [bool; 2]) {
+        let t1 = (self.step_index + 1) as f64 * self.dt;
+        let eps = 1e-9 * self.dt;
+        let mut t = t0;
+        loop {
+            let mut next = t1;
+            for k in 0..2 {
+                let Some(m) = self.switching[k].as_mut().filter(|_| switching[k]) else {
+                    continue;
+                };
+                if m.needs_period(t, eps) {
+                    let period = m.period_at(t, self.step_index, eps);
+                    let u_dc = self.y[idx::U_DC + self.model.link_of[k]];
+                    let centre = m.carrier_start(period) + 0.5 * m.carrier_period();
+                    let duty = match self.inverters[k].output() {
+                        StageOutput::Voltage(Waveform::Duty(d)) => d,
+                        StageOutput::Voltage(w) => {
+                            svpwm_duties(w.applied(centre, u_dc.max(0.0), FRAC_1_SQRT_3), u_dc)
+                        }
+                        StageOutput::Legs(_) | StageOutput::Off => [0.5; 3],
+                    };
+                    m.begin(period, duty);
+                }
+                next = next.min(m.next_edge(t, eps));
+            }
+            if t1 - next <= eps {
+                next = t1;
+            }
+            let mid = 0.5 * (t + next);
+            let mut legs = [Legs::default(); 2];
+            let mut before = [(0.0, [0.0; 2]); 2];
+            for d in DriveId::ALL {
+                let k = d.index();
+                if let Some(m) = self.switching[k].as_ref().filter(|_| switching[k]) {
+                    let i1 = stator_current(&self.y, d);
+                    legs[k] = m.legs(mid, i1);
+                    inputs.drives[k].stage = StageOutput::Legs(legs[k]);
+                    before[k] = (self.y[idx::U_DC + self.model.link_of[k]], i1);
+                }
+            }
+            let model = &self.model;
+            rk4_step(&mut self.y, t, next - t, |t, y| {
+                model.derivative(t, y, &inputs)
+            });
+            for d in DriveId::ALL {
+                let k = d.index();
+                if let Some(m) = self.switching[k].as_mut().filter(|_| switching[k]) {
+                    let u = 0.5 * (before[k].0 + self.y[idx::U_DC + self.model.link_of[k]]);
+                    let (i0, i1) = (before[k].1, stator_current(&self.y, d));
+                    let i = [0.5 * (i0[0] + i1[0]), 0.5 * (i0[1] + i1[1])];
+                    m.record(&legs[k], u, i, next - t, next, eps);
+                }
+            }
+            if next >= t1 {
+                break;
+            }
+            t = next;
+        }
+    }
+
+    /// Whether a drive has the switching inverter.
+    pub fn is_switching(&self, d: DriveId) -> bool {
+        self.switching[d.index()].is_some()
+    }
+
+    /// Averages over the last completed carrier period of a switching drive (leg voltages,
+    /// link voltage, duty cycles); `None` for the average model.
+    pub fn switching_period(&self, d: DriveId) -> Option<PeriodAverages> {
+        self.switching[d.index()].map(|m| m.last_period())
+    }
+
+    /// When the phase currents the state reports were sampled [s]: the current time for the
+    /// average model; the last carrier valley (the start of the carrier period containing the
+    /// current time, where the switching inverter samples) for the switching model. At a
+    /// control boundary both are the current time.
+    pub fn current_sample_time(&self, d: DriveId) -> f64 {
+        match &self.switching[d.index()] {
+            Some(m) => m.carrier_start(m.carrier_index_at_step(self.step_index)),
+            None => self.time(),
         }
     }
 

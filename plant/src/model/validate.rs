@@ -2,7 +2,7 @@
 //! RK4 integrator can take stably.
 
 use super::motor::InductionMachine;
-use super::params::{DriveParams, PlantParams};
+use super::params::{DriveParams, InverterModel, PlantParams};
 use std::f64::consts::PI;
 
 /// RK4 is stable for h·|λ| below ≈ 2.78 on the real axis and ≈ 2.83 on the imaginary axis; the
@@ -32,6 +32,21 @@ pub enum ParamError {
         control_period_s: f64,
         /// Plant step [s].
         dt_s: f64,
+    },
+    /// The switching inverter's carrier is not synchronous with the control period.
+    #[error(
+        "{drive}.inverter.carrier-frequency-hz = {carrier_frequency_hz} is not an integer \
+         multiple of the control rate 1/simulation.control-period-s = {control_rate_hz} Hz \
+         (the switching inverter updates once per carrier period, synchronous with the \
+         control period)"
+    )]
+    CarrierNotMultiple {
+        /// `slewing-drive` or `derricking-drive`.
+        drive: &'static str,
+        /// Carrier frequency [Hz].
+        carrier_frequency_hz: f64,
+        /// 1 / control period [Hz].
+        control_rate_hz: f64,
     },
     /// The step is too large for the fastest mode of the model.
     #[error(
@@ -69,6 +84,7 @@ mod ranges {
     pub const TRIP_A: Range = (0.0, 1e4, true, "a current in (0, 1e4] A");
     pub const LINE_V: Range = (0.0, 1000.0, false, "a line voltage in [0, 1000] V");
     pub const GRID_HZ: Range = (0.0, 400.0, true, "a frequency in (0, 400] Hz");
+    pub const CARRIER_HZ: f64 = 1e6;
     pub const MASS_KG: Range = (0.0, 1e5, true, "a mass in (0, 1e5] kg");
 }
 
@@ -190,6 +206,46 @@ fn check_drive(c: &mut Check, prefix: &str, d: &DriveParams) {
             "a delay in [0, 60] s",
         );
     }
+}
+
+/// The switching inverter's carrier: in range, a whole multiple of the control rate, and a dead
+/// time below a quarter of its period (the average model ignores both fields).
+fn check_carrier(
+    drive: &'static str,
+    d: &DriveParams,
+    control_period_s: f64,
+) -> Result<(), ParamError> {
+    let inv = &d.inverter;
+    if inv.model != InverterModel::Switching {
+        return Ok(());
+    }
+    let f = inv.carrier_frequency_hz;
+    if !(f.is_finite() && f > 0.0 && f <= ranges::CARRIER_HZ) {
+        return Err(ParamError::OutOfRange {
+            field: format!("{drive}.inverter.carrier-frequency-hz"),
+            value: f,
+            expected: "a carrier frequency in (0, 1e6] Hz",
+        });
+    }
+    let n = f * control_period_s;
+    if n.round() < 1.0 || (n - n.round()).abs() > 1e-9 * n {
+        return Err(ParamError::CarrierNotMultiple {
+            drive,
+            carrier_frequency_hz: f,
+            control_rate_hz: 1.0 / control_period_s,
+        });
+    }
+    let td = inv.dead_time_s;
+    let quarter = 0.25 * control_period_s / n.round();
+    if !(td.is_finite() && td >= 0.0 && td <= quarter) {
+        return Err(ParamError::OutOfRange {
+            field: format!("{drive}.inverter.dead-time-s"),
+            value: td,
+            expected:
+                "a dead time from 0 to a quarter of the carrier period (1/carrier-frequency-hz)",
+        });
+    }
+    Ok(())
 }
 
 /// The DC link: positive components, and trip and chopper levels in the order
@@ -366,6 +422,7 @@ pub fn validate(p: &PlantParams) -> Result<(), ParamError> {
         ("slewing-drive", &p.slewing_drive),
         ("derricking-drive", &p.derricking_drive),
     ] {
+        check_carrier(name, d, s.control_period_s)?;
         let periods = d.encoder_speed_window_s / s.control_period_s;
         if (periods - periods.round()).abs() > 1e-6 * periods
             || !(1.0..=(super::sensors::MAX_WINDOW - 1) as f64).contains(&periods.round())

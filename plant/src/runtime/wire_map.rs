@@ -2,7 +2,7 @@
 
 use super::requests::{CancelTarget, Request};
 use super::sensors::EncoderHealth;
-use crate::model::params::{DcLinkParams, DriveParams, PlantParams};
+use crate::model::params::{DcLinkParams, DriveParams, InverterModel, PlantParams};
 use crate::model::{
     CommandMode, DriveId, Fault, InverterStatus, Phasor, VoltageCommand, VoltageReference,
 };
@@ -88,7 +88,10 @@ fn drive_info(
     DriveInfo {
         pole_pairs: m.pole_pairs,
         encoder_counts_per_rev: d.encoder_counts_per_rev,
-        inverter_model: inverter_model::AVERAGE,
+        inverter_model: match d.inverter.model {
+            InverterModel::Average => inverter_model::AVERAGE,
+            InverterModel::Switching => inverter_model::SWITCHING,
+        },
         dc_link_shared: u32::from(link.shared),
         stator_resistance_ohm: m.stator_resistance_ohm,
         rotor_resistance_ohm: m.rotor_resistance_ohm,
@@ -105,10 +108,16 @@ fn drive_info(
         overcurrent_trip_a: d.inverter.overcurrent_trip_a,
         encoder_speed_window_s: d.encoder_speed_window_s,
         rotor_inertia_kgm2: d.rotor_inertia_kgm2,
-        // Elements the model does not have yet (switching): 0.
         grid_direction,
-        carrier_frequency_hz: 0.0,
-        dead_time_s: 0.0,
+        // The average-value model has neither (0 = absent).
+        carrier_frequency_hz: match d.inverter.model {
+            InverterModel::Average => 0.0,
+            InverterModel::Switching => d.inverter.carrier_frequency_hz,
+        },
+        dead_time_s: match d.inverter.model {
+            InverterModel::Average => 0.0,
+            InverterModel::Switching => d.inverter.dead_time_s,
+        },
         // A shared link: the one link's capacitance (both inverters' together).
         dc_link_capacitance_f: link.capacitance_f * if link.shared { 2.0 } else { 1.0 },
         overvoltage_trip_v: link.overvoltage_trip_v,

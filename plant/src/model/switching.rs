@@ -1,0 +1,419 @@
+//! Switching two-level inverter of one drive: symmetric triangular carrier, regular-sampled
+//! pulse-width modulation with one duty-cycle update per carrier period, dead time with the
+//! current-sign dependent leg voltage, and the exact switching instants as breakpoints of the
+//! plant step (the plant integrates the smooth motor between them, never across an edge).
+//!
+//! Carrier. A symmetric triangle c(τ) ∈ [0, 1] over each carrier period [t_s, t_s + T], with its
+//! valley (c = 0) at the period start, where the duty cycles are updated and the currents are
+//! sampled. Leg k's ideal gate signal is high (upper switch) while c(τ) < d_k, i.e. for
+//! τ < d_k·T/2 and τ ≥ T − d_k·T/2: one falling edge at d_k·T/2 and one rising edge at
+//! T − d_k·T/2 per period, pulses centred on the valley.
+//!
+//! Dead time t_d (on-delay). A switch turns on t_d after its ideal edge, it turns off at the
+//! edge: upper gate = s*(t) ∧ s*(t − t_d), lower gate = ¬s*(t) ∧ ¬s*(t − t_d). While both are
+//! off the leg follows the freewheeling diode that carries the phase current: current into the
+//! motor (i_k > 0) through the lower diode, the leg at −V_f; out of it through the upper diode,
+//! the leg at u_dc + V_f. Per period the leg's high time is therefore shortened by t_d for
+//! i_k > 0 and lengthened by t_d for i_k < 0: the average leg voltage errs by
+//! −sign(i_k)·t_d·f_c·(u_dc + 2·V_f).
+//!
+//! References. Duty cycles are used as sent. An αβ vector or a rotating phasor is limited to
+//! u_dc/√3 of the link voltage at the period start and converted by sinusoidal PWM with min-max
+//! zero-sequence injection (equivalent to SVPWM with equal zero vectors); the phasor is
+//! evaluated at the centre of the carrier period, t_s + T/2, so that the period's average vector
+//! is the continuous phasor's mean over the period (to (ωT)²/24 in amplitude).
+
+use super::motor::Ab;
+use super::params::InverterParams;
+
+/// Breakpoints one carrier period can have per leg: the two edges, their two delayed ends, and
+/// the delayed rising edge of the previous period that spills into this one.
+const EDGES_PER_LEG: usize = 5;
+/// Fixed capacity of a period's breakpoints (three legs and the period end).
+pub const MAX_EDGES: usize = 3 * EDGES_PER_LEG + 1;
+
+const S3: f64 = 0.866_025_403_784_438_6;
+/// Unit vectors of the phase axes a, b, c in the αβ plane: i_k = A_k · i1.
+const AXES: [Ab; 3] = [[1.0, 0.0], [-0.5, S3], [-0.5, -S3]];
+
+/// The legs of a running switching inverter over one sub-interval (between two edges): which
+/// rail each leg is connected to and the forward drop of a conducting freewheeling diode.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Legs {
+    /// 1 while the leg is on the positive rail (upper switch or upper diode), else 0.
+    pub high: [f64; 3],
+    /// Diode drop added to the rail voltage [V]: −V_f (lower diode), +V_f (upper diode) during
+    /// a dead time, 0 while a switch conducts.
+    pub diode_v: [f64; 3],
+}
+
+impl Legs {
+    /// Leg voltages against the negative rail [V].
+    #[inline(always)]
+    pub fn leg_voltages(&self, u_dc: f64) -> [f64; 3] {
+        std::array::from_fn(|k| self.high[k] * u_dc + self.diode_v[k])
+    }
+
+    /// The stator voltage (amplitude-invariant Clarke of the leg voltages; their common mode
+    /// drops out of the isolated star) [V].
+    #[inline(always)]
+    pub fn voltage(&self, u_dc: f64) -> Ab {
+        let [a, b, c] = self.leg_voltages(u_dc);
+        [(2.0 * a - b - c) / 3.0, (b - c) * (1.0 / 3f64.sqrt())]
+    }
+
+    /// Current drawn from the positive rail, Σ high_k·i_k, and the power the conducting
+    /// freewheeling diodes dissipate, −Σ diode_v_k·i_k, for the terminal (line) currents `i`
+    /// (αβ, the winding current plus the iron-loss branch).
+    #[inline(always)]
+    pub fn link_current_and_diode_loss(&self, i: Ab) -> (f64, f64) {
+        let (mut link, mut loss) = (0.0, 0.0);
+        for k in 0..3 {
+            let ik = AXES[k][0] * i[0] + AXES[k][1] * i[1];
+            link += self.high[k] * ik;
+            loss -= self.diode_v[k] * ik;
+        }
+        (link, loss)
+    }
+}
+
+/// Duty cycles of min-max zero-sequence sinusoidal PWM for the αβ reference `u` [V] (already
+/// within u_dc/√3) at link voltage `u_dc` [V]: d_k = ½ + (u_k + u_0)/u_dc with
+/// u_0 = −(max u_k + min u_k)/2, clipped to [0, 1] (rounding only). A link at or below zero
+/// gives the zero vector (all ½).
+#[inline(always)]
+pub fn svpwm_duties(u: Ab, u_dc: f64) -> [f64; 3] {
+    if u_dc <= 0.0 {
+        return [0.5; 3];
+    }
+    let ph: [f64; 3] = std::array::from_fn(|k| AXES[k][0] * u[0] + AXES[k][1] * u[1]);
+    let max = ph[0].max(ph[1]).max(ph[2]);
+    let min = ph[0].min(ph[1]).min(ph[2]);
+    let u0 = -0.5 * (max + min);
+    ph.map(|x| (0.5 + (x + u0) / u_dc).clamp(0.0, 1.0))
+}
+
+/// The switching modulator of one drive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwitchingModulator {
+    /// Carrier periods per control period n.
+    carriers_per_period: u64,
+    /// Plant steps per control period m.
+    steps_per_period: u64,
+    dt: f64,
+    /// Carrier period T [s].
+    period: f64,
+    dead_time: f64,
+    diode_v: f64,
+    /// A carrier period is in progress (the inverter runs).
+    active: bool,
+    /// Whether the duties of the previous period are known (continuous running).
+    continuing: bool,
+    index: u64,
+    start: f64,
+    end: f64,
+    duty: [f64; 3],
+    duty_prev: [f64; 3],
+    edges: [f64; MAX_EDGES],
+    n_edges: usize,
+    cursor: usize,
+    acc_leg: [f64; 3],
+    acc_dc: f64,
+    acc_i: Ab,
+    acc_t: f64,
+    last: PeriodAverages,
+}
+
+/// Averages over the last completed carrier period (diagnostics, tests).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PeriodAverages {
+    /// Start of that carrier period [s].
+    pub start_s: f64,
+    /// Its duty cycles.
+    pub duty: [f64; 3],
+    /// Mean leg voltages against the negative rail [V].
+    pub leg_v: [f64; 3],
+    /// Mean link voltage [V].
+    pub dc_link_v: f64,
+    /// Mean stator (winding) current, αβ [A] (trapezoid over each sub-interval between edges,
+    /// where the current is smooth and nearly linear).
+    pub current_a: Ab,
+}
+
+impl SwitchingModulator {
+    /// A modulator for an inverter with parameters `p` (validated: the carrier is a whole
+    /// multiple of the control rate), plant step `dt` [s], `steps_per_period` plant steps per
+    /// control period and freewheeling diode drop `diode_v` [V].
+    pub fn new(p: &InverterParams, dt: f64, steps_per_period: u64, diode_v: f64) -> Self {
+        let control_period = steps_per_period as f64 * dt;
+        let n = (p.carrier_frequency_hz * control_period).round().max(1.0) as u64;
+        Self {
+            carriers_per_period: n,
+            steps_per_period,
+            dt,
+            period: control_period / n as f64,
+            dead_time: p.dead_time_s,
+            diode_v,
+            active: false,
+            continuing: false,
+            index: 0,
+            start: 0.0,
+            end: 0.0,
+            duty: [0.5; 3],
+            duty_prev: [0.5; 3],
+            edges: [0.0; MAX_EDGES],
+            n_edges: 0,
+            cursor: 0,
+            acc_leg: [0.0; 3],
+            acc_dc: 0.0,
+            acc_i: [0.0; 2],
+            acc_t: 0.0,
+            last: PeriodAverages::default(),
+        }
+    }
+
+    /// Carrier period T [s].
+    pub fn carrier_period(&self) -> f64 {
+        self.period
+    }
+
+    /// Start time of carrier period `k` [s]: bit-identical to the plant's step time where it
+    /// coincides with a control-period boundary.
+    #[inline(always)]
+    pub fn carrier_start(&self, k: u64) -> f64 {
+        let (n, m) = (self.carriers_per_period, self.steps_per_period);
+        let base = ((k / n) * m) as f64 * self.dt;
+        let j = k % n;
+        if j == 0 {
+            base
+        } else {
+            base + j as f64 * self.period
+        }
+    }
+
+    /// The carrier period that contains plant step `step` (its start).
+    #[inline(always)]
+    pub fn carrier_index_at_step(&self, step: u64) -> u64 {
+        step * self.carriers_per_period / self.steps_per_period
+    }
+
+    /// Duty cycles in force.
+    pub fn duty(&self) -> [f64; 3] {
+        self.duty
+    }
+
+    /// Averages over the last completed carrier period.
+    pub fn last_period(&self) -> PeriodAverages {
+        self.last
+    }
+
+    /// The inverter stopped (gates off): the next start has no pulse history.
+    pub fn stop(&mut self) {
+        self.active = false;
+        self.continuing = false;
+    }
+
+    /// Whether a carrier period must begin at time `t` (none in progress, or the current one
+    /// ends within `eps`).
+    #[inline(always)]
+    pub fn needs_period(&self, t: f64, eps: f64) -> bool {
+        !self.active || t >= self.end - eps
+    }
+
+    /// Index of the carrier period to begin at time `t` during plant step `step`: the next one
+    /// when the current one ends at `t` (within `eps`), else the one containing `t`.
+    #[inline(always)]
+    pub fn period_at(&self, t: f64, step: u64, eps: f64) -> u64 {
+        if self.active && t >= self.end - eps {
+            return self.index + 1;
+        }
+        let mut k = self.carrier_index_at_step(step);
+        while self.carrier_start(k + 1) <= t + eps {
+            k += 1;
+        }
+        k
+    }
+
+    /// Begin carrier period `k` with duty cycles `duty` (computed at its start): its edges and
+    /// their dead-time ends become the breakpoints of the plant step.
+    pub fn begin(&mut self, k: u64, duty: [f64; 3]) {
+        self.duty_prev = if self.continuing { self.duty } else { duty };
+        self.duty = duty;
+        self.index = k;
+        self.start = self.carrier_start(k);
+        self.end = self.carrier_start(k + 1);
+        self.active = true;
+        self.continuing = true;
+        self.acc_leg = [0.0; 3];
+        self.acc_dc = 0.0;
+        self.acc_i = [0.0; 2];
+        self.acc_t = 0.0;
+        let (tp, td, start) = (self.period, self.dead_time, self.start);
+        let mut edges = [0.0; MAX_EDGES];
+        let mut n = 0;
+        let mut push = |tau: f64| {
+            if tau > 0.0 && tau < tp {
+                edges[n] = start + tau;
+                n += 1;
+            }
+        };
+        for k in 0..3 {
+            let fall = 0.5 * self.duty[k] * tp;
+            let rise = tp - fall;
+            push(fall);
+            push(rise);
+            if td > 0.0 {
+                push(fall + td);
+                push(rise + td);
+                // The previous period's delayed rising edge, if it lies in this one.
+                push(td - 0.5 * self.duty_prev[k] * tp);
+            }
+        }
+        edges[n] = self.end;
+        n += 1;
+        // Insertion sort of at most 16 values (no allocation).
+        for i in 1..n {
+            let mut j = i;
+            while j > 0 && edges[j - 1] > edges[j] {
+                edges.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+        self.edges = edges;
+        self.n_edges = n;
+        self.cursor = 0;
+    }
+
+    /// Start of the carrier period in progress [s].
+    pub fn period_start(&self) -> f64 {
+        self.start
+    }
+
+    /// The first breakpoint after `t` + `eps` (at most the period end).
+    #[inline(always)]
+    pub fn next_edge(&mut self, t: f64, eps: f64) -> f64 {
+        while self.cursor + 1 < self.n_edges && self.edges[self.cursor] <= t + eps {
+            self.cursor += 1;
+        }
+        self.edges[self.cursor]
+    }
+
+    /// Ideal gate signal of a leg with duty `d` at local time `tau` ∈ [0, T).
+    #[inline(always)]
+    fn ideal(&self, d: f64, tau: f64) -> bool {
+        let half = 0.5 * d * self.period;
+        tau < half || tau >= self.period - half
+    }
+
+    /// The legs over the sub-interval whose midpoint is `mid` [s], with the winding currents
+    /// `i1` at its start choosing the conducting diode of a leg in dead time (a phase without
+    /// current takes its ideal state).
+    #[inline(always)]
+    pub fn legs(&self, mid: f64, i1: Ab) -> Legs {
+        let tau = mid - self.start;
+        let mut legs = Legs::default();
+        for k in 0..3 {
+            let now = self.ideal(self.duty[k], tau);
+            let delayed = if tau >= self.dead_time {
+                self.ideal(self.duty[k], tau - self.dead_time)
+            } else {
+                self.ideal(self.duty_prev[k], tau - self.dead_time + self.period)
+            };
+            if now == delayed {
+                legs.high[k] = f64::from(u8::from(now));
+                continue;
+            }
+            let ik = AXES[k][0] * i1[0] + AXES[k][1] * i1[1];
+            if ik > 0.0 {
+                legs.diode_v[k] = -self.diode_v;
+            } else if ik < 0.0 {
+                legs.high[k] = 1.0;
+                legs.diode_v[k] = self.diode_v;
+            } else {
+                legs.high[k] = f64::from(u8::from(now));
+            }
+        }
+        legs
+    }
+
+    /// Book a sub-interval of length `h` [s] with `legs` at the mean link voltage `u_dc` [V]
+    /// and the mean winding current `i1` [A]; when it reaches the period end (within `eps`),
+    /// close the period's averages.
+    #[inline(always)]
+    pub fn record(&mut self, legs: &Legs, u_dc: f64, i1: Ab, h: f64, t_end: f64, eps: f64) {
+        let v = legs.leg_voltages(u_dc);
+        for k in 0..3 {
+            self.acc_leg[k] += v[k] * h;
+        }
+        self.acc_dc += u_dc * h;
+        self.acc_i[0] += i1[0] * h;
+        self.acc_i[1] += i1[1] * h;
+        self.acc_t += h;
+        if t_end >= self.end - eps && self.acc_t > 0.0 {
+            let inv = 1.0 / self.acc_t;
+            self.last = PeriodAverages {
+                start_s: self.start,
+                duty: self.duty,
+                leg_v: self.acc_leg.map(|x| x * inv),
+                dc_link_v: self.acc_dc * inv,
+                current_a: self.acc_i.map(|x| x * inv),
+            };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn modulator(dead_time_s: f64) -> SwitchingModulator {
+        let p = InverterParams {
+            dead_time_s,
+            ..Default::default()
+        };
+        SwitchingModulator::new(&p, 50e-6, 2, 1.0)
+    }
+
+    #[test]
+    fn svpwm_duties_reproduce_the_reference_and_centre_the_zero_vectors() {
+        let u_dc = 560.0;
+        for (a, m) in [(0.3, 0.5), (1.9, 1.0), (-2.5, 0.8)] {
+            let r = m * u_dc / 3f64.sqrt();
+            let u = [r * f64::cos(a), r * f64::sin(a)];
+            let d = svpwm_duties(u, u_dc);
+            let back = super::super::modulator::duty_to_alpha_beta(d, u_dc);
+            assert!((back[0] - u[0]).abs() < 1e-9 && (back[1] - u[1]).abs() < 1e-9);
+            let max = d[0].max(d[1]).max(d[2]);
+            let min = d[0].min(d[1]).min(d[2]);
+            assert!((max + min - 1.0).abs() < 1e-12, "equal zero vectors");
+            assert!(d.iter().all(|x| (0.0..=1.0).contains(x)));
+        }
+    }
+
+    #[test]
+    fn edges_are_sorted_and_the_legs_follow_the_carrier() {
+        let mut m = modulator(0.0);
+        m.begin(0, [0.8, 0.5, 0.2]);
+        let e = &m.edges[..m.n_edges];
+        assert!(e.windows(2).all(|w| w[0] <= w[1]));
+        assert_eq!(e.len(), 7);
+        // Leg a high for τ < 40 µs and τ ≥ 60 µs.
+        assert_eq!(m.legs(39e-6, [0.0; 2]).high[0], 1.0);
+        assert_eq!(m.legs(41e-6, [0.0; 2]).high[0], 0.0);
+        assert_eq!(m.legs(61e-6, [0.0; 2]).high[0], 1.0);
+    }
+
+    #[test]
+    fn dead_time_follows_the_diode_of_the_phase_current() {
+        let mut m = modulator(2e-6);
+        m.begin(0, [0.5; 3]);
+        // Falling edge of every leg at 25 µs, dead until 27 µs.
+        let positive_a = [10.0, 0.0]; // i_a > 0, i_b = i_c < 0
+        let l = m.legs(26e-6, positive_a);
+        assert_eq!((l.high[0], l.diode_v[0]), (0.0, -1.0), "lower diode");
+        assert_eq!((l.high[1], l.diode_v[1]), (1.0, 1.0), "upper diode");
+        let l = m.legs(28e-6, positive_a);
+        assert_eq!(l.diode_v, [0.0; 3]);
+        assert_eq!(l.high, [0.0; 3]);
+    }
+}

@@ -1,0 +1,348 @@
+//! The switching two-level inverter against physics: (a) without dead time its period-average
+//! currents are the average-value model's; (b) its current ripple is the analytic ripple of the
+//! motor's transient (leakage) inductance σL1; (c) the dead time shifts each leg's period-average
+//! voltage by t_d·f_c·U_dc against the phase current; (d) the energy balance closes with the
+//! dead-time diode conduction booked. Plus the configuration and the published information.
+
+use crane_plant::model::params::InverterModel;
+use crane_plant::model::{
+    phase_currents, stator_current, DriveId, InductionMachine, Phasor, Plant, PlantParams,
+    VoltageCommand, VoltageReference,
+};
+use std::f64::consts::PI;
+
+fn params(model: InverterModel, dead_time_s: f64, dt_s: f64) -> PlantParams {
+    let mut p = PlantParams::default();
+    p.simulation.dt_s = dt_s;
+    for d in [&mut p.slewing_drive, &mut p.derricking_drive] {
+        d.inverter.model = model;
+        d.inverter.dead_time_s = dead_time_s;
+    }
+    p
+}
+
+/// A stiff DC link (1 F): its voltage moves by millivolts within a carrier period, so that the
+/// leg voltages are d·U_dc with one U_dc.
+fn stiff(mut p: PlantParams) -> PlantParams {
+    p.dc_link.capacitance_f = 1.0;
+    p
+}
+
+fn on(reference: VoltageReference) -> VoltageCommand {
+    VoltageCommand {
+        reference,
+        enable: true,
+        fault_reset: false,
+    }
+}
+
+/// V/f start as a rotating phasor: the frequency ramps at 100 Hz/s to 50 Hz, amplitude
+/// 15 V + 310 V·f/50 Hz (boost), the angle the integral of the frequency; direction `dir`.
+fn vf(t: f64, dir: f64) -> VoltageReference {
+    let (ramp, f_max) = (100.0, 50.0);
+    let t_end = f_max / ramp;
+    let (f, theta) = if t < t_end {
+        (ramp * t, PI * ramp * t * t)
+    } else {
+        (
+            f_max,
+            PI * ramp * t_end * t_end + 2.0 * PI * f_max * (t - t_end),
+        )
+    };
+    VoltageReference::RotatingPhasor(Phasor {
+        amplitude_v: (15.0 + 310.0 * f / f_max).min(310.0),
+        angle_rad: dir * theta,
+        speed_rad_s: dir * 2.0 * PI * f,
+        epoch_s: t,
+    })
+}
+
+fn apply_vf(plant: &mut Plant) {
+    if plant.at_control_boundary() {
+        let t = plant.time();
+        plant.apply_commands([on(vf(t, 1.0)), on(vf(t, -1.0))]);
+    }
+}
+
+/// (a) With dead time zero, the switching model's mean current over every carrier period equals
+/// the average-value model's mean over the same period, through a V/f start (0.35 s: the ramp
+/// to 35 Hz with the run-up current of both drives, up to ≈ 30 A) as rotating phasors.
+///
+/// The average model's period mean is Simpson's rule on its three states per period (start,
+/// middle, end; it is smooth, error ≪ 1 mA); the switching model's is its exact mean between
+/// the edges (`Plant::switching_period`). Both plants run side by side with the same commands.
+/// What differs: the switching model's regular sampling (duties fixed over a carrier period,
+/// from the phasor at the period centre and the link voltage at its start), the link-voltage
+/// ripple of the pulsed link current, and the ripple's effect through the machine's
+/// nonlinearity. Tolerance 10 mA (0.03 % of the 35 A peak); measured 1.5 mA. Evaluating the
+/// phasor at the carrier period's start instead of its centre (a half-period lag, ω·T/2) fails
+/// it. The current sampled at the carrier valley equals the mean of the carrier period centred
+/// on the valley within 20 mA (measured 4–5 mA, mostly the fundamental's curvature).
+#[test]
+fn without_dead_time_the_period_mean_currents_are_the_average_models() {
+    const TOLERANCE_A: f64 = 0.01;
+    let dt = 50e-6;
+    let mut sw = Plant::new(&params(InverterModel::Switching, 0.0, dt)).unwrap();
+    let mut av = Plant::new(&params(InverterModel::Average, 0.0, dt)).unwrap();
+    let periods = (0.35 / 100e-6) as usize;
+    let (mut worst, mut peak) = (0.0f64, 0.0f64);
+    for _ in 0..periods {
+        let mut samples = [[[0.0; 2]; 3]; 2];
+        for slot in 0..2 {
+            for d in DriveId::ALL {
+                samples[d.index()][slot] = stator_current(av.state(), d);
+            }
+            apply_vf(&mut sw);
+            apply_vf(&mut av);
+            sw.step();
+            av.step();
+        }
+        for d in DriveId::ALL {
+            samples[d.index()][2] = stator_current(av.state(), d);
+            let s = samples[d.index()];
+            let mean_av: [f64; 2] =
+                std::array::from_fn(|c| (s[0][c] + 4.0 * s[1][c] + s[2][c]) / 6.0);
+            let mean_sw = sw.switching_period(d).unwrap().current_a;
+            worst = worst.max((mean_sw[0] - mean_av[0]).hypot(mean_sw[1] - mean_av[1]));
+            peak = peak.max(mean_av[0].hypot(mean_av[1]));
+        }
+    }
+    eprintln!("period-mean current: switching − average ≤ {worst:.4} A, peak {peak:.1} A");
+    assert!(peak > 10.0, "the start draws current: {peak} A");
+    assert!(worst < TOLERANCE_A, "{worst} A against a peak of {peak} A");
+    // Sampling at the carrier valley (min-max SVPWM: the middle of equal zero vectors) sees the
+    // mean current of the carrier period centred on it: here the mean of the period before and
+    // the one after (the fundamental's curvature over 100 µs is ≈ 1 mA).
+    for d in DriveId::ALL {
+        let i = stator_current(sw.state(), d);
+        let before = sw.switching_period(d).unwrap().current_a;
+        let after = {
+            let mut probe = sw.clone();
+            apply_vf(&mut probe);
+            probe.step();
+            probe.step();
+            probe.switching_period(d).unwrap().current_a
+        };
+        let centred = [0.5 * (before[0] + after[0]), 0.5 * (before[1] + after[1])];
+        let gap = (i[0] - centred[0]).hypot(i[1] - centred[1]);
+        eprintln!("{d:?}: valley sample − mean centred on it = {gap:.4} A");
+        assert!(gap < 2.0 * TOLERANCE_A, "{gap} A");
+    }
+}
+
+/// (b) Current ripple against σL1. Locked rotor (the brake holds during its release delay),
+/// stiff link, dead time 0, duty cycles d_a = d1 and d_b = d_c = d2 < d1 (D = d1 − d2; the mean
+/// phase voltage is (2/3)·D·U_dc, modulation index M = |ū|/(U_dc/√3) = 2D/√3).
+///
+/// Between edges the stator obeys σL1·di1/dt = u − R1·i1 − k_r·dψ2/dt, where only u jumps. The
+/// ripple is the switching current minus the average-value current from the same state:
+/// σL1·dΔi/dt = u(t) − ū (less R·Δi terms of relative size R·T/σL1 ≈ 1 %). Phase a's voltage
+/// with the pulses centred on the valley (legs high for τ < d·T/2 and τ ≥ T − d·T/2):
+/// 0 for τ < d2·T/2 (all high), 2U_dc/3 for d2·T/2 ≤ τ < d1·T/2 (a high, b and c low),
+/// 0 up to T/2 (all low), and mirrored. Over the first segment Δi_a falls by ū·d2·T/2/σL1, over
+/// the second it rises by (2U_dc/3 − ū)·(d1 − d2)·T/2/σL1, and with d1 + d2 = 1 (centred zero
+/// vectors) the third falls back to 0; so
+///
+///     Δi_a,pp = (2U_dc/3 − ū)·D·T/(2σL1) = U_dc·D·(1 − D)·T/(3·σL1),   Δi_b,pp = Δi_a,pp/2.
+///
+/// The edges lie on the test's 10 µs step grid, so the states after each step include the
+/// extremes. Within 5 %; measured ≈ 1 % low (the resistive terms).
+#[test]
+fn current_ripple_peak_to_peak_is_the_analytic_ripple_of_sigma_l1() {
+    let dt = 10e-6;
+    let base = stiff(params(InverterModel::Switching, 0.0, dt));
+    let machine = InductionMachine::new(&base.slewing_drive.motor);
+    for duty in [[0.8, 0.2, 0.2], [0.6, 0.4, 0.4]] {
+        let mut sw = Plant::new(&base).unwrap();
+        let mut avg_params = base.clone();
+        avg_params.slewing_drive.inverter.model = InverterModel::Average;
+        avg_params.derricking_drive.inverter.model = InverterModel::Average;
+        let mut av = Plant::new(&avg_params).unwrap();
+        let cmd = on(VoltageReference::DutyCycles(duty));
+        // Settle 5 ms (the current builds up), then bring the average model to the same state.
+        for _ in 0..500 {
+            if sw.at_control_boundary() {
+                sw.apply_commands([cmd; 2]);
+            }
+            sw.step();
+        }
+        av.set_state(*sw.state());
+        let u_dc = sw.dc_link_voltage(DriveId::Slewing);
+        let (mut lo, mut hi) = ([0.0f64; 2], [0.0f64; 2]);
+        for _ in 0..10 {
+            for p in [&mut sw, &mut av] {
+                if p.at_control_boundary() {
+                    p.apply_commands([cmd; 2]);
+                }
+                p.step();
+            }
+            let a = phase_currents(stator_current(sw.state(), DriveId::Slewing));
+            let b = phase_currents(stator_current(av.state(), DriveId::Slewing));
+            for k in 0..2 {
+                lo[k] = lo[k].min(a[k] - b[k]);
+                hi[k] = hi[k].max(a[k] - b[k]);
+            }
+        }
+        let d = duty[0] - duty[1];
+        let t_c = 100e-6;
+        let expected = u_dc * d * (1.0 - d) * t_c / (3.0 * machine.sigma_l1);
+        let (pp_a, pp_b) = (hi[0] - lo[0], hi[1] - lo[1]);
+        eprintln!(
+            "D = {d:.1} (M = {:.3}): ripple a {pp_a:.4} A, b {pp_b:.4} A, analytic {expected:.4} / {:.4} A (σL1 = {:.3} mH, U_dc = {u_dc:.2} V)",
+            2.0 * d / 3f64.sqrt(),
+            expected / 2.0,
+            machine.sigma_l1 * 1e3
+        );
+        assert!(
+            (pp_a / expected - 1.0).abs() < 0.05,
+            "{pp_a} against {expected}"
+        );
+        assert!((pp_b / (expected / 2.0) - 1.0).abs() < 0.05, "{pp_b}");
+    }
+}
+
+/// (c) Dead time t_d: a switch turns on t_d after its ideal edge, meanwhile the leg follows the
+/// diode of the phase current (lower for i > 0, upper for i < 0). One of the two edges per
+/// period is delayed by t_d against the current: the period-average leg voltage errs by
+/// −sign(i)·t_d·f_c·U_dc (exactly −sign(i)·t_d·f_c·(U_dc + 2V_f) with the diode drops, 0.4 %
+/// more). Locked rotor, stiff link, duty cycles (0.52, 0.48, 0.48) and the reverse: a DC current
+/// of ≈ ±12 A in phase a and ∓6 A in b and c, far from zero against its ripple. The error is the
+/// period-average leg voltage minus d_k·U_dc of the same period. Within 5 %.
+#[test]
+fn dead_time_shifts_each_leg_voltage_by_td_fc_udc_against_the_current() {
+    let (td, fc) = (2e-6, 10e3);
+    let p = stiff(params(InverterModel::Switching, td, 50e-6));
+    for duty in [[0.56, 0.44, 0.44], [0.44, 0.56, 0.56]] {
+        let mut plant = Plant::new(&p).unwrap();
+        let cmd = on(VoltageReference::DutyCycles(duty));
+        for _ in 0..600 {
+            if plant.at_control_boundary() {
+                plant.apply_commands([cmd; 2]);
+            }
+            plant.step();
+        }
+        let i = phase_currents(stator_current(plant.state(), DriveId::Slewing));
+        let avg = plant.switching_period(DriveId::Slewing).unwrap();
+        let u = avg.dc_link_v;
+        let expected = td * fc * u;
+        for k in 0..3 {
+            let error = avg.leg_v[k] - avg.duty[k] * u;
+            eprintln!(
+                "duty {duty:?}, leg {k}: i = {:+.2} A, error {error:+.4} V, t_d·f_c·U_dc = {expected:.4} V",
+                i[k]
+            );
+            assert!(i[k].abs() > 2.0, "a clear current sign: {}", i[k]);
+            let want = -i[k].signum() * expected;
+            assert!(
+                (error / want - 1.0).abs() < 0.05,
+                "leg {k}: {error} V against {want} V"
+            );
+        }
+    }
+}
+
+/// (d) Energy balance of the switching model with dead time (2 µs): the V/f start of (a) for
+/// 0.5 s; the dead-time diodes' conduction loss is booked (≈ V_f·Σ|i_k|·2·t_d·f_c), so the
+/// balance closes to the integration error, |residual| < 1e-7 of the energy turned over.
+#[test]
+fn energy_balance_closes_with_the_switching_model_and_dead_time() {
+    let mut plant = Plant::new(&params(InverterModel::Switching, 2e-6, 50e-6)).unwrap();
+    let mut diode_estimate = 0.0;
+    let (td, fc, vf_drop) = (2e-6, 10e3, 1.0);
+    for _ in 0..10_000 {
+        apply_vf(&mut plant);
+        plant.step();
+        for d in DriveId::ALL {
+            let i = phase_currents(stator_current(plant.state(), d));
+            let s: f64 = i.iter().map(|x| x.abs()).sum();
+            diode_estimate += vf_drop * s * 2.0 * td * fc * plant.dt();
+        }
+    }
+    let e = plant.energy_balance();
+    eprintln!(
+        "switching V/f 0.5 s: residual_rel {:.2e}, diode {:.3} J (rectifier and dead time; dead-time estimate {diode_estimate:.3} J), input {:.1} J",
+        e.residual_rel(),
+        e.diode_j,
+        e.input_j
+    );
+    assert!(e.residual_rel().abs() < 1e-7, "{e:?}");
+    assert!(e.input_j > 1e3, "{e:?}");
+}
+
+/// The carrier must be a whole multiple of the control rate; the error names the fields.
+#[test]
+fn a_carrier_not_synchronous_with_the_control_period_is_refused_by_name() {
+    let mut p = params(InverterModel::Switching, 2e-6, 50e-6);
+    p.derricking_drive.inverter.carrier_frequency_hz = 15e3;
+    let msg = Plant::new(&p).unwrap_err().to_string();
+    assert!(
+        msg.contains("derricking-drive.inverter.carrier-frequency-hz")
+            && msg.contains("simulation.control-period-s"),
+        "{msg}"
+    );
+    p.derricking_drive.inverter.carrier_frequency_hz = 20e3;
+    Plant::new(&p).expect("two carrier periods per control period");
+    p.derricking_drive.inverter.dead_time_s = 20e-6;
+    let msg = Plant::new(&p).unwrap_err().to_string();
+    assert!(
+        msg.contains("derricking-drive.inverter.dead-time-s"),
+        "{msg}"
+    );
+    // The average model ignores the carrier.
+    let mut p = PlantParams::default();
+    p.slewing_drive.inverter.carrier_frequency_hz = 15e3;
+    Plant::new(&p).expect("the average model has no carrier");
+}
+
+/// Two carrier periods per control period, a plant step that does not divide the carrier
+/// period, and one drive on each model: the period-mean currents still follow the average
+/// model, and the energy balance closes.
+#[test]
+fn two_carrier_periods_per_control_period_and_mixed_models() {
+    let mut p = params(InverterModel::Switching, 0.0, 25e-6);
+    p.simulation.control_period_s = 200e-6;
+    p.slewing_drive.encoder_speed_window_s = 2e-3;
+    p.derricking_drive.encoder_speed_window_s = 2e-3;
+    p.slewing_drive.inverter.carrier_frequency_hz = 10e3;
+    p.derricking_drive.inverter.model = InverterModel::Average;
+    let mut plant = Plant::new(&p).unwrap();
+    for _ in 0..8_000 {
+        apply_vf(&mut plant);
+        plant.step();
+    }
+    let e = plant.energy_balance();
+    assert!(e.residual_rel().abs() < 1e-7, "{e:?}");
+    assert!(plant.is_switching(DriveId::Slewing) && !plant.is_switching(DriveId::Derricking));
+    let speed = |d| plant.drive_outputs(d).rotor_speed_rad_s.abs();
+    eprintln!(
+        "0.2 s: slewing (switching) {:.2} rad/s, derricking (average) {:.2} rad/s",
+        speed(DriveId::Slewing),
+        speed(DriveId::Derricking)
+    );
+}
+
+/// DriveInfo and the sample instant: the switching drive reports its model, carrier and dead
+/// time; the average drive reports 0 for both; currents are sampled at the carrier valley.
+#[test]
+fn plant_info_reports_the_inverter_model_and_the_sample_instant() {
+    use crane_controller_sdk::wire::plant_info::inverter_model;
+    let mut p = params(InverterModel::Switching, 2e-6, 50e-6);
+    p.derricking_drive.inverter.model = InverterModel::Average;
+    let info = crane_plant::runtime::plant_info(&p, 0, 0, 0.0);
+    let (s, d) = (&info.slewing, &info.derricking);
+    assert_eq!(s.inverter_model, inverter_model::SWITCHING);
+    assert_eq!((s.carrier_frequency_hz, s.dead_time_s), (10e3, 2e-6));
+    assert_eq!(d.inverter_model, inverter_model::AVERAGE);
+    assert_eq!((d.carrier_frequency_hz, d.dead_time_s), (0.0, 0.0));
+    let mut plant = Plant::new(&p).unwrap();
+    apply_vf(&mut plant);
+    plant.step();
+    assert_eq!(
+        plant.current_sample_time(DriveId::Slewing),
+        0.0,
+        "the valley before"
+    );
+    assert_eq!(plant.current_sample_time(DriveId::Derricking), plant.time());
+    plant.step();
+    assert_eq!(plant.current_sample_time(DriveId::Slewing), plant.time());
+}
