@@ -87,10 +87,11 @@ fn without_dead_time_the_period_mean_currents_are_the_average_models() {
     let periods = (0.35 / 100e-6) as usize;
     let (mut worst, mut peak) = (0.0f64, 0.0f64);
     for _ in 0..periods {
-        let mut samples = [[[0.0; 2]; 3]; 2];
-        for slot in 0..2 {
+        // The average model's current at the period's start, middle and end, per drive.
+        let mut samples = [[[0.0; 2]; 2]; 3];
+        for at in samples.iter_mut().take(2) {
             for d in DriveId::ALL {
-                samples[d.index()][slot] = stator_current(av.state(), d);
+                at[d.index()] = stator_current(av.state(), d);
             }
             apply_vf(&mut sw);
             apply_vf(&mut av);
@@ -98,8 +99,8 @@ fn without_dead_time_the_period_mean_currents_are_the_average_models() {
             av.step();
         }
         for d in DriveId::ALL {
-            samples[d.index()][2] = stator_current(av.state(), d);
-            let s = samples[d.index()];
+            samples[2][d.index()] = stator_current(av.state(), d);
+            let s = samples.map(|at| at[d.index()]);
             let mean_av: [f64; 2] =
                 std::array::from_fn(|c| (s[0][c] + 4.0 * s[1][c] + s[2][c]) / 6.0);
             let mean_sw = sw.switching_period(d).unwrap().current_a;
@@ -225,14 +226,13 @@ fn dead_time_shifts_each_leg_voltage_by_td_fc_udc_against_the_current() {
         let avg = plant.switching_period(DriveId::Slewing).unwrap();
         let u = avg.dc_link_v;
         let expected = td * fc * u;
-        for k in 0..3 {
+        for (k, &ik) in i.iter().enumerate() {
             let error = avg.leg_v[k] - avg.duty[k] * u;
             eprintln!(
-                "duty {duty:?}, leg {k}: i = {:+.2} A, error {error:+.4} V, t_d·f_c·U_dc = {expected:.4} V",
-                i[k]
+                "duty {duty:?}, leg {k}: i = {ik:+.2} A, error {error:+.4} V, t_d·f_c·U_dc = {expected:.4} V"
             );
-            assert!(i[k].abs() > 2.0, "a clear current sign: {}", i[k]);
-            let want = -i[k].signum() * expected;
+            assert!(ik.abs() > 2.0, "a clear current sign: {ik}");
+            let want = -ik.signum() * expected;
             assert!(
                 (error / want - 1.0).abs() < 0.05,
                 "leg {k}: {error} V against {want} V"

@@ -9,6 +9,7 @@
 //! 2. breakdown torque at the shaft equals M_max = λ·M_n,
 //! 3. power factor at the terminals at rated slip equals cos φ_n,
 //! 4. efficiency at rated slip (shaft power / terminal power, iron loss included) equals η_n.
+//!
 //! The rated current I_n = P_n/(3·U·η_n·cos φ_n) then follows; all five catalog quantities are
 //! reported with their residuals ([`RatedPoint`]).
 //!
@@ -313,7 +314,8 @@ fn check(cat: &CatalogData) -> Result<(), FitError> {
         }
     }
     let shares = cat.iron_loss_share + cat.friction_windage_share;
-    if !(shares < 0.9) {
+    // Also refuses NaN.
+    if shares.partial_cmp(&0.9) != Some(std::cmp::Ordering::Less) {
         return bad(
             "iron-loss-share",
             shares,

@@ -739,10 +739,14 @@ impl Plant {
         let inputs = self.step_inputs();
         let t0 = self.time();
         let mut switching = [false; 2];
-        for k in 0..2 {
-            if let Some(m) = self.switching[k].as_mut() {
-                switching[k] = self.inverters[k].status() == InverterStatus::Running;
-                if !switching[k] {
+        for ((on, m), inv) in switching
+            .iter_mut()
+            .zip(self.switching.iter_mut())
+            .zip(self.inverters.iter())
+        {
+            if let Some(m) = m.as_mut() {
+                *on = inv.status() == InverterStatus::Running;
+                if !*on {
                     m.stop();
                 }
             }
@@ -784,8 +788,8 @@ impl Plant {
         let mut t = t0;
         loop {
             let mut next = t1;
-            for k in 0..2 {
-                let Some(m) = self.switching[k].as_mut().filter(|_| switching[k]) else {
+            for (k, &on) in switching.iter().enumerate() {
+                let Some(m) = self.switching[k].as_mut().filter(|_| on) else {
                     continue;
                 };
                 if m.needs_period(t, eps) {

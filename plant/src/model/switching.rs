@@ -68,10 +68,10 @@ impl Legs {
     #[inline(always)]
     pub fn link_current_and_diode_loss(&self, i: Ab) -> (f64, f64) {
         let (mut link, mut loss) = (0.0, 0.0);
-        for k in 0..3 {
-            let ik = AXES[k][0] * i[0] + AXES[k][1] * i[1];
-            link += self.high[k] * ik;
-            loss -= self.diode_v[k] * ik;
+        for ((axis, high), diode_v) in AXES.iter().zip(self.high).zip(self.diode_v) {
+            let ik = axis[0] * i[0] + axis[1] * i[1];
+            link += high * ik;
+            loss -= diode_v * ik;
         }
         (link, loss)
     }
@@ -312,7 +312,7 @@ impl SwitchingModulator {
     pub fn legs(&self, mid: f64, i1: Ab) -> Legs {
         let tau = mid - self.start;
         let mut legs = Legs::default();
-        for k in 0..3 {
+        for (k, axis) in AXES.iter().enumerate() {
             let now = self.ideal(self.duty[k], tau);
             let delayed = if tau >= self.dead_time {
                 self.ideal(self.duty[k], tau - self.dead_time)
@@ -323,7 +323,7 @@ impl SwitchingModulator {
                 legs.high[k] = f64::from(u8::from(now));
                 continue;
             }
-            let ik = AXES[k][0] * i1[0] + AXES[k][1] * i1[1];
+            let ik = axis[0] * i1[0] + axis[1] * i1[1];
             if ik > 0.0 {
                 legs.diode_v[k] = -self.diode_v;
             } else if ik < 0.0 {
@@ -341,9 +341,8 @@ impl SwitchingModulator {
     /// close the period's averages.
     #[inline(always)]
     pub fn record(&mut self, legs: &Legs, u_dc: f64, i1: Ab, h: f64, t_end: f64, eps: f64) {
-        let v = legs.leg_voltages(u_dc);
-        for k in 0..3 {
-            self.acc_leg[k] += v[k] * h;
+        for (acc, v) in self.acc_leg.iter_mut().zip(legs.leg_voltages(u_dc)) {
+            *acc += v * h;
         }
         self.acc_dc += u_dc * h;
         self.acc_i[0] += i1[0] * h;
