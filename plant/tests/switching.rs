@@ -294,9 +294,12 @@ fn a_carrier_not_synchronous_with_the_control_period_is_refused_by_name() {
     Plant::new(&p).expect("the average model has no carrier");
 }
 
-/// Two carrier periods per control period, a plant step that does not divide the carrier
-/// period, and one drive on each model: the period-mean currents still follow the average
-/// model, and the energy balance closes.
+/// Two carrier periods per control period (200 µs, 10 kHz), a plant step (25 µs) that puts
+/// edges and a carrier boundary inside steps, and one drive on each model: against a plant
+/// with both drives average-value, the switching drive's current sampled at the carrier valley
+/// matches within 20 mA (as in (a)), the average drive's within 1 mA (it is integrated over
+/// the switching drive's sub-intervals, coupled to it only through the crane), and the
+/// energy balance closes.
 #[test]
 fn two_carrier_periods_per_control_period_and_mixed_models() {
     let mut p = params(InverterModel::Switching, 0.0, 25e-6);
@@ -305,20 +308,35 @@ fn two_carrier_periods_per_control_period_and_mixed_models() {
     p.derricking_drive.encoder_speed_window_s = 2e-3;
     p.slewing_drive.inverter.carrier_frequency_hz = 10e3;
     p.derricking_drive.inverter.model = InverterModel::Average;
+    let mut reference = p.clone();
+    reference.slewing_drive.inverter.model = InverterModel::Average;
     let mut plant = Plant::new(&p).unwrap();
+    let mut av = Plant::new(&reference).unwrap();
     for _ in 0..8_000 {
         apply_vf(&mut plant);
+        apply_vf(&mut av);
         plant.step();
+        av.step();
     }
     let e = plant.energy_balance();
     assert!(e.residual_rel().abs() < 1e-7, "{e:?}");
     assert!(plant.is_switching(DriveId::Slewing) && !plant.is_switching(DriveId::Derricking));
-    let speed = |d| plant.drive_outputs(d).rotor_speed_rad_s.abs();
+    let gap = |d| {
+        let (a, b) = (
+            stator_current(plant.state(), d),
+            stator_current(av.state(), d),
+        );
+        (a[0] - b[0]).hypot(a[1] - b[1])
+    };
+    let (gs, gd) = (gap(DriveId::Slewing), gap(DriveId::Derricking));
+    let i = stator_current(av.state(), DriveId::Slewing);
     eprintln!(
-        "0.2 s: slewing (switching) {:.2} rad/s, derricking (average) {:.2} rad/s",
-        speed(DriveId::Slewing),
-        speed(DriveId::Derricking)
+        "0.2 s: current gap to the all-average plant: slewing (switching) {gs:.4} A of {:.1} A, derricking (average) {gd:.2e} A; residual_rel {:.1e}",
+        i[0].hypot(i[1]),
+        e.residual_rel()
     );
+    assert!(gs < 0.02, "{gs} A");
+    assert!(gd < 1e-3, "{gd} A");
 }
 
 /// DriveInfo and the sample instant: the switching drive reports its model, carrier and dead

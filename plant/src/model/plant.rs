@@ -870,7 +870,9 @@ impl Plant {
         self.diverged_at
     }
 
-    /// Terminal voltage applied to a drive's motor at the current state and time [V].
+    /// Terminal voltage applied to a drive's motor at the current state and time [V]; for a
+    /// running switching inverter the average over the carrier period in force (its duty cycles
+    /// at the actual link voltage), not the instantaneous PWM vector.
     pub fn applied_voltage(&self, d: DriveId) -> Ab {
         let inputs = self.step_inputs();
         self.model
