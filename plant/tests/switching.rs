@@ -364,3 +364,71 @@ fn plant_info_reports_the_inverter_model_and_the_sample_instant() {
     plant.step();
     assert_eq!(plant.current_sample_time(DriveId::Slewing), plant.time());
 }
+
+/// The other command modes and a stop/restart: αβ hold (the grid sampled at each boundary) and
+/// duty cycles (the same voltage through min-max duty cycles) through the switching model follow
+/// the average model (valley current within 20 mA after 0.1 s; the duty cycles on a stiff link,
+/// since they follow the link voltage), and a switch-off for 5 ms (diode bridge) and back on
+/// keeps the energy balance closed.
+#[test]
+fn alpha_beta_hold_duty_cycles_and_a_restart_follow_the_average_model() {
+    let held = |t: f64| {
+        let (u, w) = (310.0, 2.0 * PI * 50.0);
+        [u * (w * t).cos(), u * (w * t).sin()]
+    };
+    let duty = |t: f64, u_dc: f64| {
+        let [a, b] = held(t);
+        let ph = [
+            a,
+            -0.5 * a + 0.75f64.sqrt() * b,
+            -0.5 * a - 0.75f64.sqrt() * b,
+        ];
+        let (hi, lo) = (ph[0].max(ph[1]).max(ph[2]), ph[0].min(ph[1]).min(ph[2]));
+        ph.map(|v| 0.5 + (v - 0.5 * (hi + lo)) / u_dc)
+    };
+    for mode in ["alpha-beta", "duty"] {
+        let base = stiff(params(InverterModel::Switching, 0.0, 50e-6));
+        let mut avg = base.clone();
+        avg.slewing_drive.inverter.model = InverterModel::Average;
+        avg.derricking_drive.inverter.model = InverterModel::Average;
+        let (mut sw, mut av) = (Plant::new(&base).unwrap(), Plant::new(&avg).unwrap());
+        for _ in 0..2_000 {
+            for p in [&mut sw, &mut av] {
+                if p.at_control_boundary() {
+                    let t = p.time();
+                    let r = match mode {
+                        "duty" => VoltageReference::DutyCycles(duty(t, 560.0)),
+                        _ => VoltageReference::AlphaBetaHold(held(t)),
+                    };
+                    p.apply_commands([on(r); 2]);
+                }
+                p.step();
+            }
+        }
+        let gap = (0..2)
+            .map(|k| {
+                let d = DriveId::ALL[k];
+                let (a, b) = (stator_current(sw.state(), d), stator_current(av.state(), d));
+                (a[0] - b[0]).hypot(a[1] - b[1])
+            })
+            .fold(0.0, f64::max);
+        eprintln!("{mode}: valley current − average model after 0.1 s: {gap:.4} A");
+        assert!(gap < 0.02, "{mode}: {gap} A");
+    }
+    // Off for 5 ms, then the V/f start again; with dead time.
+    let mut plant = Plant::new(&params(InverterModel::Switching, 2e-6, 50e-6)).unwrap();
+    for n in 0..6_000u32 {
+        if plant.at_control_boundary() {
+            let t = plant.time();
+            let mut c = [on(vf(t, 1.0)), on(vf(t, -1.0))];
+            if (2_000..2_100).contains(&n) {
+                c = [VoltageCommand::default(); 2];
+            }
+            plant.apply_commands(c);
+        }
+        plant.step();
+    }
+    let e = plant.energy_balance();
+    assert!(e.residual_rel().abs() < 1e-7, "{e:?}");
+    assert!(plant.switching_period(DriveId::Slewing).unwrap().start_s > 0.29);
+}
