@@ -9,6 +9,7 @@
 use super::modulator::{CommandMode, VoltageReference, Waveform};
 use super::motor::Ab;
 use super::params::InverterParams;
+use super::switching::Legs;
 
 /// A stator voltage reference for one drive, as a controller sends it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -257,6 +258,8 @@ impl InverterStage {
 pub enum StageOutput {
     /// The modulator's voltage, held, rotating or from duty cycles [V].
     Voltage(Waveform),
+    /// Switching inverter between two edges: each leg on a rail (or on a diode in dead time).
+    Legs(Legs),
     /// Gates off: the freewheeling diodes between the terminals and the DC link.
     Off,
 }
@@ -270,13 +273,14 @@ impl StageOutput {
     pub fn voltage(&self, u_dc: f64, t: f64) -> Option<Ab> {
         match *self {
             StageOutput::Voltage(w) => Some(w.applied(t, u_dc.max(0.0), FRAC_1_SQRT_3)),
+            StageOutput::Legs(l) => Some(l.voltage(u_dc)),
             StageOutput::Off => None,
         }
     }
 }
 
 /// 1/√3: the SVPWM linear limit per volt of DC link.
-const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
+pub const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
 
 #[cfg(test)]
 mod tests {
