@@ -8,7 +8,7 @@ structs (`crane_hil`'s ctypes classes), so a Python controller runs remote exact
     conn = RemoteConnection("lab", "tcp/192.0.2.10:7447")
     while True:
         state = conn.receive(2.0)
-        if state.plant_flags & ch.PLANT_FINAL:
+        if state.is_final:
             break
         conn.send(my_command(state))
 
@@ -23,17 +23,23 @@ from __future__ import annotations
 import argparse
 import ctypes
 import json
-import os
 import queue
 import sys
 import time
 
 sys.dont_write_bytecode = True  # keep the source tree free of __pycache__
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import zenoh  # noqa: E402
 
-import crane_hil as ch  # noqa: E402  (the wire structs; iceoryx2 is not used here)
+try:
+    import crane_hil as ch  # noqa: E402  (the wire structs; iceoryx2 is not used here)
+except ImportError as e:
+    print(
+        f"error: {e}: install the crane_hil package (pip install ./python from the "
+        "repository root)",
+        file=sys.stderr,
+    )
+    sys.exit(2)
 
 # Codes that start the text of a refused connect (controller-sdk/src/remote/keys.rs).
 ALREADY_CONTROLLED = "already-controlled"
@@ -160,11 +166,15 @@ def main() -> int:
     try:
         while a.periods is None or answered < a.periods:
             state = conn.receive(2.0)
-            if state.plant_flags & ch.PLANT_FINAL:
+            if state.is_final:
                 break
-            if state.plant_flags & ch.PLANT_PAUSED:
+            if state.is_paused:
                 continue
-            conn.send(ch.ControllerCommand(state.period_index, 0, drive, drive))
+            conn.send(
+                ch.ControllerCommand(
+                    answers_period=state.period_index, slewing=drive, derricking=drive
+                )
+            )
             answered, last = answered + 1, state.period_index
     except RemoteError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -411,9 +411,13 @@ fn the_python_remote_client_runs_a_lockstep_plant_through_the_bridge() {
         .output()
         .is_ok_and(|o| o.status.success());
     if !has_zenoh {
-        eprintln!(
-            "SKIPPED: python3 with eclipse-zenoh is not installed (pip install eclipse-zenoh)"
-        );
+        let what = "python3 with eclipse-zenoh is not installed \
+                    (pip install -r examples/python/requirements-remote.txt)";
+        // Skip on a developer machine, fail under CI (as tests/tests/python.rs).
+        if std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false") {
+            panic!("{what}");
+        }
+        eprintln!("SKIPPED: {what}");
         return;
     }
     let mut inst = Instance::new("remote-python");

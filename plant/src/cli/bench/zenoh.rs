@@ -11,7 +11,7 @@ use crane_controller_sdk::clock::monotonic_ns;
 use crane_controller_sdk::remote::config::{session_config, SessionRole};
 use crane_controller_sdk::wire::{ControllerCommand, PlantState};
 use crane_plant::model::PlantParams;
-use serde_json::{json, Value};
+use serde_json::Value;
 use std::process::Command;
 use std::time::Duration;
 use zenoh::handlers::FifoChannel;
