@@ -11,7 +11,7 @@ use crane_plant::model::{
 use crane_plant::offline::{simulate, GridSource, OfflineOptions};
 
 /// The dissipation accumulators and what they hold.
-const DISSIPATION: [(usize, &str); 8] = [
+const DISSIPATION: [(usize, &str); 11] = [
     (idx::E_COPPER, "stator copper"),
     (idx::E_ROTOR_COPPER, "rotor copper"),
     (idx::E_IRON, "iron"),
@@ -20,6 +20,9 @@ const DISSIPATION: [(usize, &str); 8] = [
     (idx::E_FRICTION, "slewing and trolley resistance"),
     (idx::E_DRIVE, "gear"),
     (idx::E_BRAKE, "holding brake"),
+    (idx::E_CHOPPER, "brake chopper"),
+    (idx::E_DIODE, "rectifier and freewheeling diodes"),
+    (idx::E_LINE, "supply line resistance"),
 ];
 
 /// Energy balance residual tolerance, relative (the actual residual is ~6e-9).
@@ -68,7 +71,8 @@ fn each_loss_is_non_negative_at_every_step_of_the_paper_scenario() {
     assert!(e.residual_rel().abs() < TOLERANCE, "{e:?}");
     let y = plant.state();
     for (i, name) in DISSIPATION {
-        if i != idx::E_BRAKE {
+        // The brakes hold only before any motion, the chopper acts only on regeneration.
+        if i != idx::E_BRAKE && i != idx::E_CHOPPER {
             assert!(y[i] > 0.0, "{name} took part: {} J", y[i]);
         }
     }
@@ -88,8 +92,12 @@ fn rotating(um: f64, f: f64, theta0: f64, t0: f64, t: f64) -> VoltageCommand {
 fn each_loss_is_non_negative_while_regenerating_and_braking() {
     // Direct-on-line to speed, then both drives to 30 Hz at V/f (the motors run above
     // synchronous speed: generator mode, the mechanisms back-drive the gears), then inverters
-    // off: the holding brakes stop what still moves.
-    let p = PlantParams::default();
+    // off: the holding brakes stop what still moves. The derricking link rises to about
+    // 672 V in the deceleration; chopper thresholds of 600/580 V (instead of 750/720 V) make
+    // the chopper take part.
+    let mut p = PlantParams::default();
+    p.dc_link.chopper_on_v = 600.0;
+    p.dc_link.chopper_off_v = 580.0;
     let mut plant = Plant::new(&p).unwrap();
     let grid = GridSource::new(&p.grid);
     let um = p.grid.amplitude();
@@ -111,7 +119,13 @@ fn each_loss_is_non_negative_while_regenerating_and_braking() {
     }
     let e = plant.energy_balance();
     assert!(e.residual_rel().abs() < TOLERANCE, "{e:?}");
-    assert!(plant.state()[idx::E_BRAKE] > 100.0, "the brakes dissipated");
+    let y = plant.state();
+    assert!(y[idx::E_BRAKE] > 100.0, "the brakes dissipated");
+    assert!(
+        y[idx::E_CHOPPER] > 10.0,
+        "the regenerated energy reached the chopper: {} J",
+        y[idx::E_CHOPPER]
+    );
 }
 
 #[test]

@@ -287,7 +287,7 @@ fn paper_scenario_reaches_rated_region_and_is_in_the_papers_range() {
 #[test]
 fn overcurrent_trips_a_running_drive_and_the_energy_balance_still_closes() {
     let mut p = PlantParams::default();
-    p.derricking_drive.inverter.overcurrent_trip_a = 50.0; // below the 73 A inrush
+    p.derricking_drive.inverter.overcurrent_trip_a = 50.0; // below the 74.7 A inrush
     let mut plant = Plant::new(&p).unwrap();
     let grid = GridSource::new(&p.grid);
     let mut tripped_at = None;

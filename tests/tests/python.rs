@@ -267,7 +267,7 @@ fn python_vf_controller_starts_the_derricking_drive_softly_to_its_slip_speed() {
     // --- speed: an open-loop V/f drive runs at synchronous speed minus the slip of its load ---
     // Steady state of the T-circuit at f_target with U(f_target), loaded with the trolley
     // resistance reduced to the motor (W·r/(u·η) = 68.4 N·m with the default parameters):
-    // 75.1 rad/s, i.e. a slip of 14.9 rad/s (16.6 %) below the 90 rad/s target; the rotor
+    // about 75.8 rad/s (measured 75.5), a slip of about 14 rad/s below the 90 rad/s target; the rotor
     // resistance is high (2 Ω), dT/dω ≈ −3.3 N·m per rad/s there.
     let u_rated = 2f64.sqrt() * 380.0 / 3f64.sqrt();
     let u_target = (BOOST_V + (u_rated - BOOST_V) * f_target / 50.0).min(u_rated);
@@ -316,8 +316,8 @@ fn python_vf_controller_starts_the_derricking_drive_softly_to_its_slip_speed() {
         (60.0..90.0).contains(&dol_peak),
         "DOL reference peak {dol_peak} A"
     );
-    // Measured 33.1 A (at the end of the ramp, where the acceleration torque adds to the load)
-    // against 73.3 A: ratio 0.45.
+    // Measured 33.4 A (at the end of the ramp, where the acceleration torque adds to the load)
+    // against 74.7 A: ratio 0.45.
     assert!(
         i_max < 0.6 * dol_peak,
         "V/f peak {i_max} A is not well below the DOL peak {dol_peak} A"
