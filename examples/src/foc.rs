@@ -11,6 +11,7 @@
 
 use crane_controller_sdk::blocks::pi::Pi;
 use crane_controller_sdk::blocks::ramp::Ramp;
+use crane_controller_sdk::blocks::svpwm::svpwm;
 use crane_controller_sdk::blocks::transforms::{inverse_park, park};
 use crane_controller_sdk::wire::{DriveCommand, DriveInfo, DriveState};
 
@@ -33,6 +34,20 @@ pub struct FocSettings {
     pub speed_filter_s: f64,
     /// Magnetising time before speed control starts [s].
     pub magnetise_s: f64,
+    /// What the controller sends: the αβ voltage, or the duty cycles of the SDK's SVPWM.
+    pub modulation: FocModulation,
+}
+
+/// The command a vector controller sends for its αβ voltage reference.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum FocModulation {
+    /// The αβ vector, held by the inverter (`command_mode::ALPHA_BETA_HOLD`).
+    #[default]
+    AlphaBeta,
+    /// Three leg duty cycles from `blocks::svpwm` at the measured DC-link voltage
+    /// (`command_mode::DUTY_CYCLES`): what drive firmware hands its PWM unit, and what a
+    /// switching inverter model (`[*-drive.inverter] model = "switching"`) switches.
+    DutyCycles,
 }
 
 impl Default for FocSettings {
@@ -46,6 +61,7 @@ impl Default for FocSettings {
             speed_ramp_rad_s2: 30.0,
             speed_filter_s: 2e-3,
             magnetise_s: 0.25,
+            modulation: FocModulation::AlphaBeta,
         }
     }
 }
@@ -204,7 +220,12 @@ impl FocDrive {
         // frame turns by ω_e·T.
         let u = inverse_park([ud, uq], theta + 0.5 * w_e * dt);
         self.slip_angle += w_slip * dt;
-        DriveCommand::enabled(u[0], u[1])
+        match self.s.modulation {
+            FocModulation::AlphaBeta => DriveCommand::enabled(u[0], u[1]),
+            FocModulation::DutyCycles => {
+                DriveCommand::duty_cycles(svpwm(u, d.dc_link_voltage_v).duty)
+            }
+        }
     }
 }
 

@@ -106,6 +106,19 @@ class DriveCommandExt:
         )
 
     @classmethod
+    def duty_cycles(cls, duty_a: float, duty_b: float, duty_c: float) -> DriveCommand:
+        """An enabled drive with three leg duty cycles, each 0..1 (protocol.md 8.12)."""
+        from ._wire import CommandMode, DriveFlags
+
+        return cls(  # type: ignore[call-arg,return-value]
+            mode=CommandMode.DUTY_CYCLES,
+            flags=DriveFlags.ENABLE,
+            duty_a=duty_a,
+            duty_b=duty_b,
+            duty_c=duty_c,
+        )
+
+    @classmethod
     def disabled(cls) -> DriveCommand:
         """Inverter off, brake engaged."""
         return cls()  # type: ignore[return-value]

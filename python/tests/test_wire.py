@@ -111,3 +111,17 @@ def test_payloads_compare_bit_for_bit():
     n = ctypes.sizeof(ch.DriveCommand)
     with pytest.raises(ValueError, match=f"takes {n} bytes"):
         ch.DriveCommand.from_bytes(b"\0" * (n - 1))
+
+
+def test_command_constructors_select_their_mode() -> None:
+    """Each constructor sets its mode, ENABLE and only its own fields (as the Rust ones)."""
+    p = ch.DriveCommand.rotating_phasor(310.0, 0.25, 314.0)
+    assert (p.mode, p.flags) == (ch.CommandMode.ROTATING_PHASOR, ch.DriveFlags.ENABLE)
+    assert (p.phasor_amplitude_v, p.phasor_angle_rad, p.phasor_speed_rad_s) == (310.0, 0.25, 314.0)
+    assert (p.u_alpha_v, p.u_beta_v, p.duty_a) == (0.0, 0.0, 0.0)
+    d = ch.DriveCommand.duty_cycles(0.6, 0.5, 0.4)
+    assert (d.mode, d.flags) == (ch.CommandMode.DUTY_CYCLES, ch.DriveFlags.ENABLE)
+    assert (d.duty_a, d.duty_b, d.duty_c) == (0.6, 0.5, 0.4)
+    assert d.phasor_amplitude_v == 0.0
+    e = ch.DriveCommand.enabled(10.0, -5.0)
+    assert (e.mode, e.u_alpha_v, e.u_beta_v) == (ch.CommandMode.ALPHA_BETA_HOLD, 10.0, -5.0)

@@ -2,7 +2,7 @@
 //! frame with decoupling, flux and speed loops, from measured currents and the encoder.
 
 use clap::Parser;
-use crane_examples::foc::{FocController, FocSettings};
+use crane_examples::foc::{FocController, FocModulation, FocSettings};
 use crane_examples::{exit_code, run_and_print, CommonArgs};
 
 /// Vector control of both drives.
@@ -35,6 +35,10 @@ struct Args {
     /// Derricking target after the step [rad/s].
     #[arg(long, default_value_t = 60.0, allow_hyphen_values = true)]
     step_speed: f64,
+    /// What to send: the αβ voltage, or SVPWM duty cycles at the measured DC-link voltage
+    /// (for a plant with `[*-drive.inverter] model = "switching"`).
+    #[arg(long, value_enum, default_value_t = FocModulation::AlphaBeta)]
+    modulation: FocModulation,
 }
 
 fn main() -> std::process::ExitCode {
@@ -44,7 +48,10 @@ fn main() -> std::process::ExitCode {
 fn real_main() -> anyhow::Result<()> {
     let a = Args::parse();
     let ramp = |r: f64| if r > 0.0 { r } else { f64::INFINITY };
-    let base = FocSettings::default();
+    let base = FocSettings {
+        modulation: a.modulation,
+        ..FocSettings::default()
+    };
     let mut c = FocController::new(
         [
             FocSettings {
