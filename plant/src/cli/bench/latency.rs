@@ -120,9 +120,15 @@ pub fn modes(with_controller: bool) -> Vec<Mode> {
     m.extend([
         Mode {
             name: "zenoh",
-            what: "plant (lockstep), bridge and echo-controller --remote over loopback TCP",
-            measure: |r| super::zenoh::through_bridge(r.count),
+            what: "plant (lockstep, sleeping on iceoryx2 events), bridge and echo-controller --remote over loopback TCP",
+            measure: |r| super::zenoh::through_bridge(r.count, "event"),
             default: true,
+        },
+        Mode {
+            name: "zenoh_plant_spin",
+            what: "zenoh with the plant busy-polling (on 2 cores it starves the bridge's Zenoh threads: ms tail)",
+            measure: |r| super::zenoh::through_bridge(r.count, "spin"),
+            default: false,
         },
         Mode {
             name: "zenoh_raw",
@@ -152,6 +158,7 @@ const RATIOS: &[(&str, &str)] = &[
     ("udp_spin", "plant_spin"),
     ("controller", "plant_spin"),
     ("zenoh", "zenoh_raw"),
+    ("zenoh_plant_spin", "zenoh_raw"),
     ("zenoh", "plant_spin"),
 ];
 

@@ -34,7 +34,7 @@ fn zerr(e: zenoh::Error) -> anyhow::Error {
 
 /// Lockstep plant, bridge and `echo-controller --remote`, three processes; the plant's
 /// publish → command receipt histogram.
-pub(super) fn through_bridge(count: u64) -> anyhow::Result<Value> {
+pub(super) fn through_bridge(count: u64, wait: &str) -> anyhow::Result<Value> {
     let params = PlantParams::default();
     let duration = format!(
         "{}",
@@ -47,7 +47,7 @@ pub(super) fn through_bridge(count: u64) -> anyhow::Result<Value> {
     let plant = spawn(
         Command::new(&exe)
             .args(["serve", "--instance", &inst, "--clock", "lockstep"])
-            .args(["--wait", "spin", "--duration", &duration, "--report-json"])
+            .args(["--wait", wait, "--duration", &duration, "--report-json"])
             .arg(&report),
     )?;
     let bridge =
