@@ -44,6 +44,13 @@ fn malformed_command_lines_and_configs_are_refused_with_a_message() {
     let unknown_key = write("unknown.toml", "[crane]\nload-mass-kgg = 5000.0\n");
     let negative_mass = write("negative.toml", "[crane]\nload-mass-kg = -5000.0\n");
     let coarse_step = write("dt.toml", "[simulation]\ndt-s = 1e-2\n");
+    // 150 µs control period: the 10 kHz carrier of a switching inverter is no whole multiple.
+    let odd_period = write(
+        "period.toml",
+        "[simulation]\ncontrol-period-s = 150e-6\n\
+         [slewing-drive]\nencoder-speed-window-s = 1.5e-3\n\
+         [derricking-drive]\nencoder-speed-window-s = 1.5e-3\n",
+    );
     let missing = inst.path("missing.toml").to_str().unwrap().to_string();
     let serve = |rest: &[&str]| -> Vec<String> {
         let mut v = vec!["serve".to_string(), "--instance".into(), name.clone()];
@@ -76,6 +83,14 @@ fn malformed_command_lines_and_configs_are_refused_with_a_message() {
             vec!["crane.load-mass-kg", "-5000"],
         ),
         (serve(&["--config", &coarse_step]), vec!["dt.toml", "dt-s"]),
+        (
+            serve(&["--inverter", "pwm"]),
+            vec!["--inverter", "average, switching"],
+        ),
+        (
+            serve(&["--config", &odd_period, "--inverter", "switching"]),
+            vec!["carrier-frequency-hz", "control-period-s"],
+        ),
         (
             vec![
                 "simulate".into(),

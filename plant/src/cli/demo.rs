@@ -30,6 +30,8 @@ pub struct Args {
     #[arg(long)]
     realtime: bool,
     #[command(flatten)]
+    inverter: super::inverter_arg::InverterArg,
+    #[command(flatten)]
     root: super::root::RootArgs,
 }
 
@@ -79,6 +81,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if a.realtime {
         plant_cmd.args(["--clock", "realtime"]);
     }
+    plant_cmd.args(a.inverter.child_args());
     let mut ctrl_cmd = Command::new(&controller);
     ctrl_cmd.args(["--instance", &instance]);
     if let Some(root) = a.root.get() {
@@ -170,7 +173,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     anyhow::ensure!(status.success(), "the plant failed: {status}");
     anyhow::ensure!(cstatus.success(), "vf-controller failed: {cstatus}");
     let vf = vf?;
-    let dol = dol_characteristics(a.duration)?;
+    let dol = dol_characteristics(a.duration, &a.inverter)?;
     println!(
         "direct-on-line start (crane-plant simulate, {} s) beside this V/f run: the soft start \
          limits torques, currents and the elastic loads",
@@ -195,8 +198,12 @@ fn read_characteristics(path: &std::path::Path) -> anyhow::Result<Characteristic
 }
 
 /// Table 1 of the paper's direct-on-line start over `duration_s`, offline (as `simulate`).
-fn dol_characteristics(duration_s: f64) -> anyhow::Result<Characteristics> {
-    let params = crane_plant::config::load(None)?;
+fn dol_characteristics(
+    duration_s: f64,
+    inverter: &super::inverter_arg::InverterArg,
+) -> anyhow::Result<Characteristics> {
+    let mut params = crane_plant::config::load(None)?;
+    inverter.apply(&mut params)?;
     let opts = OfflineOptions {
         duration_s,
         trace: None,

@@ -5,6 +5,7 @@ mod bridge;
 mod check;
 mod demo;
 mod fault;
+mod inverter_arg;
 mod iox2_config;
 mod monitor;
 mod motor_fit;

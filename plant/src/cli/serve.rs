@@ -30,6 +30,8 @@ pub struct Args {
     /// control periods (e.g. 0.005 too).
     #[arg(long)]
     config: Option<PathBuf>,
+    #[command(flatten)]
+    inverter: super::inverter_arg::InverterArg,
     /// A drive trips when it had no valid command for this long [ms of simulated time; in
     /// realtime that is wall time]. In lockstep a dead controller is detected by liveness.
     #[arg(long, default_value_t = 100.0)]
@@ -67,7 +69,8 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let params = crane_plant::config::load(a.config.as_deref())?;
+    let mut params = crane_plant::config::load(a.config.as_deref())?;
+    a.inverter.apply(&mut params)?;
     anyhow::ensure!(
         a.command_timeout_ms.is_finite() && (1.0..=1e9).contains(&a.command_timeout_ms),
         "--command-timeout-ms {} is invalid: expected a time from 1 ms to 1e9 ms",

@@ -17,6 +17,8 @@ pub struct Args {
     #[arg(long)]
     config: Option<PathBuf>,
     #[command(flatten)]
+    inverter: super::inverter_arg::InverterArg,
+    #[command(flatten)]
     out: super::output::OutputArgs,
     /// After the run, plot its trace as PNG figures into this folder (see `crane-plant plot`);
     /// without --trace the trace is written to DIR/trace.csv.
@@ -26,6 +28,7 @@ pub struct Args {
 
 pub fn run(a: Args) -> anyhow::Result<()> {
     let mut params = crane_plant::config::load(a.config.as_deref())?;
+    a.inverter.apply(&mut params)?;
     if let Some(dt) = a.dt {
         params.simulation.dt_s = dt;
         crane_plant::model::validate(&params)?;
