@@ -235,6 +235,20 @@ pub enum PlotError {
     /// The bundled font could not be loaded.
     #[error("bundled font DejaVu Sans could not be registered")]
     Font,
+    /// The time window holds fewer than two samples of the trace.
+    #[error("trace {path}: fewer than two samples in the window [{from_s}, {to_s}] s (the trace covers [{first_s}, {last_s}] s)")]
+    EmptyWindow {
+        /// The trace.
+        path: PathBuf,
+        /// Window start [s].
+        from_s: f64,
+        /// Window end [s].
+        to_s: f64,
+        /// First time of the trace [s].
+        first_s: f64,
+        /// Last time of the trace [s].
+        last_s: f64,
+    },
     /// Drawing or encoding a figure failed.
     #[error("figure {path}: {message}")]
     Draw {
@@ -279,8 +293,37 @@ pub fn required_columns() -> Vec<&'static str> {
 /// Read the trace at `trace` and write every figure of [`FIGURES`] into `out_dir` (created if
 /// needed). Returns the files written, in the order of [`FIGURES`].
 pub fn plot_trace(trace: &Path, out_dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    plot_trace_window(trace, out_dir, None)
+}
+
+/// [`plot_trace`] over the samples with time in `window` = [from, to] [s] only (`None`: all),
+/// e.g. a few milliseconds to see the current ripple of a switching inverter in a trace
+/// written every plant step at a small `dt-s`.
+pub fn plot_trace_window(
+    trace: &Path,
+    out_dir: &Path,
+    window: Option<(f64, f64)>,
+) -> Result<Vec<PathBuf>, PlotError> {
     let names = required_columns();
-    let data = TraceReader::open(trace)?.read_columns(&names)?;
+    let mut data = TraceReader::open(trace)?.read_columns(&names)?;
+    if let Some((from_s, to_s)) = window {
+        let t = &data[0];
+        let first = t.iter().position(|&x| x >= from_s).unwrap_or(t.len());
+        let end = t.iter().rposition(|&x| x <= to_s).map_or(0, |i| i + 1);
+        if end < first + 2 {
+            return Err(PlotError::EmptyWindow {
+                path: trace.to_path_buf(),
+                from_s,
+                to_s,
+                first_s: t.first().copied().unwrap_or(f64::NAN),
+                last_s: t.last().copied().unwrap_or(f64::NAN),
+            });
+        }
+        for c in &mut data {
+            c.truncate(end);
+            c.drain(..first);
+        }
+    }
     let col = |n: &str| -> &[f64] {
         let i = names.iter().position(|m| *m == n).expect("required column");
         &data[i]

@@ -3,7 +3,9 @@
 
 use crane_plant::model::PlantParams;
 use crane_plant::offline::{simulate, OfflineOptions, OfflineResult};
-use crane_plant::plot::{envelope, plot_trace, FIGURES, FIGURE_HEIGHT, FIGURE_WIDTH};
+use crane_plant::plot::{
+    envelope, plot_trace, plot_trace_window, FIGURES, FIGURE_HEIGHT, FIGURE_WIDTH,
+};
 use crane_plant::report::from_trace::{characteristics_from_trace, FromTraceError, TraceSamples};
 use crane_plant::trace::read::TraceReadError;
 use std::path::{Path, PathBuf};
@@ -251,4 +253,28 @@ fn the_envelope_keeps_every_extreme_of_a_long_series() {
     assert!(e.windows(2).all(|w| w[0].0 < w[1].0), "time order");
     let short = envelope(&t[..50], &y[..50], 1000);
     assert_eq!(short.len(), 50);
+}
+
+#[test]
+fn a_time_window_plots_only_its_samples_and_an_empty_one_is_refused() {
+    let r = run();
+    let out = temp_dir("window");
+    let t_end = r.result.report.duration_s;
+    let files = plot_trace_window(&r.trace, &out, Some((0.25 * t_end, 0.5 * t_end))).expect("plot");
+    assert_eq!(files.len(), FIGURES.len());
+    let full = temp_dir("window-full");
+    plot_trace(&r.trace, &full).expect("plot");
+    // The zoomed figure differs from the whole-run figure.
+    let name = "motor_current.png";
+    assert_ne!(
+        std::fs::read(out.join(name)).unwrap(),
+        std::fs::read(full.join(name)).unwrap()
+    );
+    let m = plot_trace_window(&r.trace, &out, Some((2.0 * t_end, 3.0 * t_end)))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.contains("fewer than two samples") && m.contains("covers"),
+        "{m}"
+    );
 }

@@ -199,6 +199,21 @@ fn current_ripple_peak_to_peak_is_the_analytic_ripple_of_sigma_l1() {
             "{pp_a} against {expected}"
         );
         assert!((pp_b / (expected / 2.0) - 1.0).abs() < 0.05, "{pp_b}");
+        // The plant's own ripple measure (`PeriodAverages::ripple_pp_a`, the report's
+        // `current_ripple_pp_a`): the spread about the period's chord, sampled at the edges.
+        let own = sw.switching_period(DriveId::Slewing).unwrap().ripple_pp_a;
+        eprintln!("plant's ripple measure: {own:?}");
+        assert!(
+            (own[0] / expected - 1.0).abs() < 0.05,
+            "{own:?} against {expected}"
+        );
+        assert!((own[1] / (expected / 2.0) - 1.0).abs() < 0.05, "{own:?}");
+        assert!((sw.max_current_ripple(DriveId::Slewing) / expected - 1.0).abs() < 0.05);
+        assert_eq!(
+            av.max_current_ripple(DriveId::Slewing),
+            0.0,
+            "no ripple averaged"
+        );
     }
 }
 

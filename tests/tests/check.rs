@@ -1,8 +1,8 @@
 //! `crane-plant check` as a user's CI runs it: scenario files against real controller
 //! processes, exit status, the measured values in the output and in the JUnit XML, crashes
 //! failing their scenario only, `--jobs` not changing results, bad files refused by key,
-//! kept artifacts that replay bit for bit, and the in-process API agreeing with the process
-//! run.
+//! kept artifacts that replay bit for bit, the in-process API agreeing with the process
+//! run, and `[bench]` reporting the controller's closed-loop latency and failing on its limits.
 
 use crane_examples::vf::{VfController, VfSettings};
 use crane_hil_tests::{
@@ -265,8 +265,13 @@ fn a_bad_scenario_is_refused_naming_the_file_and_the_key() {
         ),
         (
             "bench.toml",
-            dol_scenario("x", 1.0, PASSING) + "\n[bench]\nperiods = 1000\n",
-            "[bench] table is planned",
+            dol_scenario("x", 1.0, PASSING) + "\n[bench]\nround-trip = 5\n",
+            "round-trip",
+        ),
+        (
+            "bench-range.toml",
+            dol_scenario("x", 1.0, PASSING) + "\n[bench]\nround-trips = 5\n",
+            "bench.round-trips",
         ),
         (
             "late.toml",
@@ -488,5 +493,121 @@ no-trips = true
     assert!(
         text.contains("PASS report counters.commands_on_time in [5000, 5000]: measured 5000"),
         "{text}"
+    );
+}
+
+/// An echo-controller scenario with `[bench]` (2000 round trips) and `bench` appended to it.
+fn bench_scenario(bench: &str) -> String {
+    format!(
+        r#"name = "bench"
+duration-s = 0.1
+
+[controller]
+command = ["echo-controller", "--instance", "{{instance}}"]
+
+[[expect]]
+no-trips = true
+
+[bench]
+round-trips = 2000
+{bench}
+"#
+    )
+}
+
+/// The `[bench]` line of `percentile` in `text`, and the µs it measured.
+fn bench_line<'a>(text: &'a str, percentile: &str) -> (&'a str, f64) {
+    let start = format!("bench controller round trip {percentile} (");
+    let line = text
+        .lines()
+        .map(str::trim)
+        .find(|l| l.contains(&start))
+        .unwrap_or_else(|| panic!("no {percentile} line in\n{text}"));
+    let us = line
+        .rsplit("measured ")
+        .next()
+        .and_then(|v| v.strip_suffix(" µs"))
+        .and_then(|v| v.parse::<f64>().ok())
+        .unwrap_or_else(|| panic!("no measured µs in `{line}`"));
+    (line, us)
+}
+
+#[test]
+fn a_bench_table_reports_the_controllers_round_trip_percentiles() {
+    let inst = Instance::new("check-bench");
+    let f = write(&inst, "bench.toml", &bench_scenario(""));
+    let xml = inst.path("j.xml");
+    let out = check(&[s(&f), "--junit", s(&xml)]);
+    let text = stdout(&out);
+    assert!(out.status.success(), "{text}\n{}", stderr(&out));
+    // Figures without limits are informational; no wall-clock value is asserted but that
+    // one was measured (a round trip takes time).
+    let mut last = 0.0;
+    for p in ["p50", "p99", "p99.9"] {
+        let (line, us) = bench_line(&text, p);
+        assert!(line.starts_with("INFO "), "{line}");
+        assert!(line.contains("1 x 2000 round trips"), "{line}");
+        assert!(us > 0.0 && us >= last, "{p} {us} after {last}: {text}");
+        last = us;
+        let x = std::fs::read_to_string(&xml).unwrap();
+        assert!(x.contains(line), "{line}\n{x}");
+    }
+    assert!(text.contains("1 passed, 0 failed of 1 scenarios"), "{text}");
+}
+
+#[test]
+fn a_bench_limit_exceeded_fails_with_the_measured_value_in_the_output_and_the_xml() {
+    let inst = Instance::new("check-bench-max");
+    let f = write(&inst, "slow.toml", &bench_scenario("max-p50-us = 0.001"));
+    let xml = inst.path("j.xml");
+    let out = check(&[s(&f), "--junit", s(&xml)]);
+    let text = stdout(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}\n{}", stderr(&out));
+    let (line, us) = bench_line(&text, "p50");
+    assert!(us > 0.001, "{line}");
+    assert_eq!(
+        line,
+        format!(
+            "FAIL bench controller round trip p50 (1 x 2000 round trips, lockstep spin) \
+             <= 0.001 µs: measured {us} µs"
+        )
+    );
+    // The others have no limit: reported, not failing.
+    assert!(bench_line(&text, "p99").0.starts_with("INFO "), "{text}");
+    assert!(text.contains("0 passed, 1 failed of 1 scenarios"), "{text}");
+    let x = std::fs::read_to_string(&xml).unwrap();
+    assert!(
+        x.contains(r#"failures="1""#) && x.contains(r#"errors="0""#),
+        "{x}"
+    );
+    let escaped = line.replace("<=", "&lt;=");
+    assert!(
+        x.contains(&format!(r#"<failure message="{escaped}""#)),
+        "{escaped}\n{x}"
+    );
+}
+
+#[test]
+fn a_controller_crashing_in_the_bench_fails_its_scenario_with_the_reason() {
+    let inst = Instance::new("check-bench-crash");
+    // The run ends at 0.1 s, before the crash; the bench's plant runs 3000 periods (0.3 s).
+    let text = bench_scenario("").replace(
+        r#"["echo-controller", "--instance", "{instance}"]"#,
+        r#"["dol-controller", "--instance", "{instance}", "--crash-at", "0.25"]"#,
+    );
+    let f = write(&inst, "crash.toml", &text);
+    let xml = inst.path("j.xml");
+    let out = check(&[s(&f), "--junit", s(&xml)]);
+    let text = stdout(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}\n{}", stderr(&out));
+    assert!(text.contains("PASS no drive trips"), "{text}");
+    assert!(
+        text.contains("ERROR bench: the controller answered 1500 of 2000 measured round trips"),
+        "{text}"
+    );
+    let x = std::fs::read_to_string(&xml).unwrap();
+    assert!(
+        x.contains("<error message=\"bench: the controller answered"),
+        "{x}"
     );
 }

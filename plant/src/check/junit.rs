@@ -1,6 +1,8 @@
 //! JUnit XML of a check run (quick-junit): one test suite, one test case per scenario, named by
 //! the scenario's `name`, its file as class name; a failure's message lists what failed with
-//! the measured values, the test case's output has every expectation line.
+//! the measured values, the test case's output has every expectation line and the `[bench]`
+//! figures (a `[bench]` limit exceeded is a failure like an expectation; a bench that could not
+//! run, an error).
 
 use super::run::ScenarioOutcome;
 use super::scenario::Scenario;
@@ -30,8 +32,9 @@ pub fn junit_xml(
         let mut case = TestCase::new(s.name.clone(), status);
         case.set_classname(s.path.display().to_string());
         case.set_time(Duration::from_secs_f64(o.wall_s.max(0.0)));
-        case.set_assertions(o.results.len());
-        let mut lines: Vec<String> = o.results.iter().map(ToString::to_string).collect();
+        let limits = o.bench.iter().filter(|b| b.max_us.is_some()).count();
+        case.set_assertions(o.results.len() + limits);
+        let mut lines = o.lines();
         lines.extend(o.errors.iter().map(|e| format!("ERROR {e}")));
         lines.extend(o.notes.iter().map(|n| format!("NOTE {n}")));
         case.set_system_out(lines.join("\n"));

@@ -1,6 +1,7 @@
 //! Scenario checks: a TOML file says how the plant runs, with which controller, which faults
 //! come when, and what the run must show ([`scenario`], [`expect`]); `crane-plant check` runs
-//! scenario files as real processes ([`run`]) and writes JUnit XML ([`junit`]). The same
+//! scenario files as real processes ([`run`]), with the closed-loop latency of the controller
+//! when a scenario asks for it ([`bench`]), and writes JUnit XML ([`junit`]). The same
 //! scenario runs in-process with any SDK [`Controller`] through [`run_in_process`], for
 //! `cargo test`:
 //!
@@ -49,11 +50,13 @@
 //! # Ok::<(), crane_plant::check::ScenarioError>(())
 //! ```
 
+pub mod bench;
 pub mod expect;
 pub mod junit;
 pub mod run;
 pub mod scenario;
 
+pub use bench::BenchFigure;
 pub use expect::{ExpectOutcome, Expectation, Measured};
 pub use run::{run_scenario, Artifacts, RunSetup, ScenarioOutcome};
 pub use scenario::{Clock, Scenario, ScenarioError};
@@ -80,9 +83,15 @@ pub fn run_in_process<C: Controller>(scenario: &Scenario, controller: &mut C) ->
         results: Vec::new(),
         errors: Vec::new(),
         notes: Vec::new(),
+        bench: Vec::new(),
         wall_s: 0.0,
         artifacts: None,
     };
+    if scenario.bench.is_some() {
+        outcome
+            .notes
+            .push("[bench] is not run in-process (crane-plant check runs it)".into());
+    }
     if let Err(e) = in_process(scenario, controller, &trace, &mut outcome) {
         outcome.errors.push(e);
     }

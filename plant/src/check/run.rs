@@ -2,8 +2,10 @@
 //! report into a scratch directory), the scenario's events through the control service while
 //! the plant waits at period 0 (lockstep) or as soon as it is up (realtime), then the
 //! controller; both children are reaped whatever happens (killed at the scenario's timeout)
-//! and the instance's shared memory and files removed.
+//! and the instance's shared memory and files removed. Then, for a scenario with `[bench]`
+//! whose run went through, the controller's closed-loop latency ([`super::bench`]).
 
+use super::bench::{run_bench, BenchFigure};
 use super::expect::{evaluate, ExpectOutcome};
 use super::scenario::{Clock, ControllerSpec, Scenario};
 use crane_controller_sdk::fault_injection::PlantControl;
@@ -33,7 +35,8 @@ pub struct Artifacts {
     pub record: Option<PathBuf>,
     /// JSON report (`serve --report-json`).
     pub report: PathBuf,
-    /// stdout and stderr of the plant and of the controller.
+    /// stdout and stderr of the plant and of the controller (and of the `[bench]`, with its
+    /// JSON figures).
     pub logs: Vec<PathBuf>,
 }
 
@@ -46,6 +49,9 @@ pub struct ScenarioOutcome {
     pub errors: Vec<String>,
     /// Notes that do not fail the scenario (e.g. a controller killed after the plant ended).
     pub notes: Vec<String>,
+    /// The `[bench]` figures (empty without `[bench]`, or when the bench did not run or
+    /// failed: then an error says why).
+    pub bench: Vec<BenchFigure>,
     /// Wall time of the run [s].
     pub wall_s: f64,
     /// The run's files (process runs only).
@@ -53,12 +59,16 @@ pub struct ScenarioOutcome {
 }
 
 impl ScenarioOutcome {
-    /// Whether every expectation held and nothing went wrong.
+    /// Whether every expectation and every `[bench]` limit held and nothing went wrong.
     pub fn passed(&self) -> bool {
-        self.errors.is_empty() && !self.results.is_empty() && self.results.iter().all(|r| r.passed)
+        self.errors.is_empty()
+            && !self.results.is_empty()
+            && self.results.iter().all(|r| r.passed)
+            && self.bench.iter().all(BenchFigure::passed)
     }
 
-    /// The failure lines: errors, then the expectations that do not hold.
+    /// The failure lines: errors, then the expectations and the `[bench]` limits that do not
+    /// hold.
     pub fn failures(&self) -> Vec<String> {
         let mut out = self.errors.clone();
         out.extend(
@@ -67,6 +77,19 @@ impl ScenarioOutcome {
                 .filter(|r| !r.passed)
                 .map(ToString::to_string),
         );
+        out.extend(
+            self.bench
+                .iter()
+                .filter(|b| !b.passed())
+                .map(ToString::to_string),
+        );
+        out
+    }
+
+    /// Every result line: expectations, then the `[bench]` figures.
+    pub fn lines(&self) -> Vec<String> {
+        let mut out: Vec<String> = self.results.iter().map(ToString::to_string).collect();
+        out.extend(self.bench.iter().map(ToString::to_string));
         out
     }
 }
@@ -90,9 +113,19 @@ impl Drop for Children {
 /// resolved next to `plant_exe` first (a bare name), against the scenario's directory (a path
 /// with `/`), else left to `PATH`.
 pub fn controller_command(s: &Scenario, c: &ControllerSpec, setup: &RunSetup) -> Vec<String> {
+    command_line(s, c, setup, &setup.instance)
+}
+
+/// [`controller_command`] with `{instance}` replaced by `instance`.
+pub(super) fn command_line(
+    s: &Scenario,
+    c: &ControllerSpec,
+    setup: &RunSetup,
+    instance: &str,
+) -> Vec<String> {
     let root = crane_controller_sdk::wire::root_dir(setup.root.as_deref());
     let fill = |a: &String| {
-        a.replace("{instance}", &setup.instance)
+        a.replace("{instance}", instance)
             .replace("{root}", &root.to_string_lossy())
     };
     let mut argv: Vec<String> = match &c.python {
@@ -140,13 +173,13 @@ fn spawn(argv: &[String], dir: &Path, label: &str) -> Result<(Child, [PathBuf; 2
     Ok((child, logs))
 }
 
-fn tail(path: &Path) -> String {
+pub(super) fn tail(path: &Path) -> String {
     let text = std::fs::read_to_string(path).unwrap_or_default();
     let lines: Vec<&str> = text.lines().collect();
     lines[lines.len().saturating_sub(5)..].join(" | ")
 }
 
-fn describe(status: ExitStatus) -> String {
+pub(super) fn describe(status: ExitStatus) -> String {
     use std::os::unix::process::ExitStatusExt;
     match (status.code(), status.signal()) {
         (Some(c), _) => format!("exit status {c}"),
@@ -163,6 +196,7 @@ pub fn run_scenario(s: &Scenario, setup: &RunSetup) -> ScenarioOutcome {
         results: Vec::new(),
         errors: Vec::new(),
         notes: Vec::new(),
+        bench: Vec::new(),
         wall_s: 0.0,
         artifacts: None,
     };
@@ -179,6 +213,14 @@ pub fn run_scenario(s: &Scenario, setup: &RunSetup) -> ScenarioOutcome {
     let _ = crane_controller_sdk::wire::remove_instance_files_in(root, &setup.instance);
     let lock = crane_controller_sdk::wire::root_dir(root).join(format!("{}.lock", setup.instance));
     let _ = std::fs::remove_file(lock);
+    // The bench, only after a run that went through (its expectations evaluated).
+    if let Some(b) = s
+        .bench
+        .as_ref()
+        .filter(|_| out.errors.is_empty() && !out.results.is_empty())
+    {
+        run_bench(s, b, setup, &mut out);
+    }
     out.wall_s = start.elapsed().as_secs_f64();
     out
 }

@@ -1,7 +1,8 @@
 //! Scenario files: TOML, kebab-case keys, every key documented in `docs/scenarios.md`, unknown
 //! keys refused naming them. A scenario says how long the plant runs and on which clock, which
 //! controller drives it, which control requests (faults, wind, load) come at which simulated
-//! times, and what the run must show ([`super::expect`]).
+//! times, what the run must show ([`super::expect`]) and, optionally, how fast the controller
+//! answers (`[bench]`, [`super::bench`]).
 
 use super::expect::{Expectation, ExpectationSpec};
 use crane_controller_sdk::wire::control::{control_kind as kind, drive_id};
@@ -271,8 +272,84 @@ struct ScenarioFile {
     event: Vec<Event>,
     #[serde(default)]
     expect: Vec<ExpectationSpec>,
-    /// Planned (closed-loop latency of the scenario's controller): refused for now.
-    bench: Option<toml::Value>,
+    bench: Option<BenchSpec>,
+}
+
+/// `[bench]`: after the scenario's run, the closed-loop latency of its controller, measured as
+/// `crane-plant bench latency --modes controller` measures it (plant in lockstep, busy-polling,
+/// with the built-in parameters; a fresh instance).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct BenchSpec {
+    /// Measured round trips per repeat, after a warm-up of 1000 (`bench latency --count`).
+    #[serde(default = "default_round_trips")]
+    pub round_trips: u64,
+    /// Repeats (`bench latency --repeat`); the figures are the medians over them.
+    #[serde(default = "default_repeat")]
+    pub repeat: u64,
+    /// The scenario fails when the median p50 round trip exceeds this [µs].
+    pub max_p50_us: Option<f64>,
+    /// The scenario fails when the median p99 round trip exceeds this [µs].
+    pub max_p99_us: Option<f64>,
+    /// The scenario fails when the median p99.9 round trip exceeds this [µs].
+    pub max_p999_us: Option<f64>,
+}
+
+/// Allowed `[bench] round-trips`.
+pub const BENCH_ROUND_TRIPS: std::ops::RangeInclusive<u64> = 1000..=10_000_000;
+/// Allowed `[bench] repeat`.
+pub const BENCH_REPEAT: std::ops::RangeInclusive<u64> = 1..=20;
+
+fn default_round_trips() -> u64 {
+    20_000
+}
+
+fn default_repeat() -> u64 {
+    1
+}
+
+impl BenchSpec {
+    /// The figures of `bench latency` it reads, each with its upper limit [µs]: (percentile as
+    /// printed, key under `latency.controller`, limit).
+    pub fn figures(&self) -> [(&'static str, &'static str, Option<f64>); 3] {
+        [
+            ("p50", "p50_ns", self.max_p50_us),
+            ("p99", "p99_ns", self.max_p99_us),
+            ("p99.9", "p999_ns", self.max_p999_us),
+        ]
+    }
+
+    /// Check the values; errors are (key, message).
+    fn check(&self) -> Result<(), (String, String)> {
+        for (key, v, range) in [
+            ("round-trips", self.round_trips, &BENCH_ROUND_TRIPS),
+            ("repeat", self.repeat, &BENCH_REPEAT),
+        ] {
+            if !range.contains(&v) {
+                return Err((
+                    format!("bench.{key}"),
+                    format!(
+                        "{v} is invalid: expected an integer in {}..={}",
+                        range.start(),
+                        range.end()
+                    ),
+                ));
+            }
+        }
+        for (key, v) in [
+            ("max-p50-us", self.max_p50_us),
+            ("max-p99-us", self.max_p99_us),
+            ("max-p999-us", self.max_p999_us),
+        ] {
+            if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err((
+                    format!("bench.{key}"),
+                    format!("{v} is invalid: expected a positive number of µs"),
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 fn default_clock() -> Clock {
@@ -313,6 +390,8 @@ pub struct Scenario {
     pub events: Vec<Event>,
     /// What the run must show, in file order.
     pub expectations: Vec<Expectation>,
+    /// Closed-loop latency of the controller, measured after the run (process runs only).
+    pub bench: Option<BenchSpec>,
 }
 
 /// Default wall-time limit of a scenario [s]: generous, only a hang comes near it.
@@ -340,13 +419,16 @@ impl Scenario {
             key: key.to_string(),
             message,
         };
-        if f.bench.is_some() {
-            return Err(invalid(
-                "bench",
-                "the [bench] table is planned (closed-loop latency of the scenario's \
-                 controller) but not supported yet: remove it"
-                    .into(),
-            ));
+        if let Some(b) = &f.bench {
+            b.check().map_err(|(k, m)| invalid(&k, m))?;
+            if f.controller.as_ref().is_some_and(|c| c.crash_expected) {
+                return Err(invalid(
+                    "bench",
+                    "a controller meant to crash (controller.crash-expected) cannot be \
+                     benchmarked: remove [bench]"
+                        .into(),
+                ));
+            }
         }
         let dir = path.parent().unwrap_or(Path::new(""));
         let positive = |key: &str, v: f64, max: f64, unit: &str| {
@@ -415,6 +497,7 @@ impl Scenario {
             controller,
             events: f.event,
             expectations,
+            bench: f.bench,
         })
     }
 }
@@ -440,5 +523,56 @@ fn check_controller(
             }
             Ok(())
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = r#"
+name = "x"
+duration-s = 0.1
+[controller]
+command = ["echo-controller", "--instance", "{instance}"]
+[[expect]]
+no-trips = true
+"#;
+
+    fn load(extra: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::from_toml(&format!("{BASE}{extra}"), "s.toml".as_ref())
+    }
+
+    #[test]
+    fn bench_has_documented_defaults_and_refuses_values_out_of_range_by_key() {
+        assert_eq!(load("").unwrap().bench, None);
+        let b = load("[bench]\n").unwrap().bench.unwrap();
+        assert_eq!((b.round_trips, b.repeat, b.max_p50_us), (20_000, 1, None));
+        let b = load("[bench]\nrepeat = 20\nmax-p999-us = 1000.0\n").unwrap();
+        assert_eq!(
+            b.bench.unwrap().figures()[2],
+            ("p99.9", "p999_ns", Some(1000.0))
+        );
+        for (extra, key) in [
+            ("[bench]\nround-trips = 999\n", "`bench.round-trips`"),
+            ("[bench]\nround-trips = 10000001\n", "`bench.round-trips`"),
+            ("[bench]\nrepeat = 0\n", "`bench.repeat`"),
+            ("[bench]\nrepeat = 21\n", "`bench.repeat`"),
+            ("[bench]\nmax-p99-us = 0.0\n", "`bench.max-p99-us`"),
+            ("[bench]\nmax-p50-us = nan\n", "`bench.max-p50-us`"),
+            ("[bench]\nround-trip = 5\n", "round-trip"),
+        ] {
+            let e = load(extra).unwrap_err().to_string();
+            assert!(
+                e.starts_with("scenario s.toml: ") && e.contains(key),
+                "{extra}: {e}"
+            );
+        }
+        let crash = BASE.replace("[[expect]]", "crash-expected = true\n[[expect]]");
+        let e = Scenario::from_toml(&format!("{crash}[bench]\n"), "s.toml".as_ref());
+        assert!(e
+            .unwrap_err()
+            .to_string()
+            .contains("`bench`: a controller meant to crash"));
     }
 }

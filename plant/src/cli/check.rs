@@ -1,6 +1,7 @@
 //! `crane-plant check`: run scenario files (see docs/scenarios.md) against real controller
 //! processes, each on its own instance, several at a time; one line per expectation with the
-//! measured value, JUnit XML for CI, the files of failed runs kept for replay.
+//! measured value (and per `[bench]` figure), JUnit XML for CI, the files of failed runs kept
+//! for replay.
 
 use crane_plant::check::junit::junit_xml;
 use crane_plant::check::{run_scenario, Clock, RunSetup, Scenario, ScenarioOutcome};
@@ -25,7 +26,7 @@ pub struct Args {
     paths: Vec<PathBuf>,
     /// Scenarios run at a time (default: one per core for lockstep; realtime scenarios never
     /// share a core with each other: at most max(1, cores / 2) at a time, after the lockstep
-    /// ones).
+    /// ones). `[bench]` tables run one at a time, but next to other scenarios when N > 1.
     #[arg(long, short = 'j')]
     jobs: Option<usize>,
     /// Write JUnit XML here (one test case per scenario).
@@ -210,8 +211,8 @@ fn print_block(s: &Scenario, o: &ScenarioOutcome, kept: Option<Result<PathBuf, S
         s.path.display(),
         s.duration_s
     );
-    for r in &o.results {
-        println!("   {r}");
+    for line in o.lines() {
+        println!("   {line}");
     }
     for e in &o.errors {
         println!("   ERROR {e}");

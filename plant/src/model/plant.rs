@@ -839,8 +839,7 @@ impl Plant {
                 if let Some(m) = self.switching[k].as_mut().filter(|_| switching[k]) {
                     let u = 0.5 * (before[k].0 + self.y[idx::U_DC + self.model.link_of[k]]);
                     let (i0, i1) = (before[k].1, stator_current(&self.y, d));
-                    let i = [0.5 * (i0[0] + i1[0]), 0.5 * (i0[1] + i1[1])];
-                    m.record(&legs[k], u, i, next - t, next, eps);
+                    m.record(&legs[k], u, (i0, i1), next - t, next, eps);
                 }
             }
             if next >= t1 {
@@ -858,7 +857,15 @@ impl Plant {
     /// Averages over the last completed carrier period of a switching drive (leg voltages,
     /// link voltage, duty cycles); `None` for the average model.
     pub fn switching_period(&self, d: DriveId) -> Option<PeriodAverages> {
-        self.switching[d.index()].map(|m| m.last_period())
+        self.switching[d.index()].as_ref().map(|m| m.last_period())
+    }
+
+    /// The largest peak-to-peak phase-current ripple within a carrier period since the start
+    /// [A]; 0 for the average-value inverter (it has none).
+    pub fn max_current_ripple(&self, d: DriveId) -> f64 {
+        self.switching[d.index()]
+            .as_ref()
+            .map_or(0.0, |m| m.max_ripple())
     }
 
     /// When the phase currents the state reports were sampled [s]: the current time for the

@@ -25,6 +25,7 @@
 
 use super::motor::Ab;
 use super::params::InverterParams;
+use super::sensors::phase_currents;
 
 /// Breakpoints one carrier period can have per leg: the two edges, their two delayed ends, and
 /// the delayed rising edge of the previous period that spills into this one.
@@ -121,7 +122,14 @@ pub struct SwitchingModulator {
     acc_dc: f64,
     acc_i: Ab,
     acc_t: f64,
+    /// Phase currents at the sub-interval ends of the period in progress: times [s] and a, b, c
+    /// [A].
+    sample_t: [f64; MAX_SAMPLES],
+    sample_i: [[f64; 3]; MAX_SAMPLES],
+    n_samples: usize,
     last: PeriodAverages,
+    /// Largest ripple of any phase over the run [A].
+    max_ripple: f64,
 }
 
 /// Averages over the last completed carrier period (diagnostics, tests).
@@ -138,7 +146,15 @@ pub struct PeriodAverages {
     /// Mean stator (winding) current, αβ [A] (trapezoid over each sub-interval between edges,
     /// where the current is smooth and nearly linear).
     pub current_a: Ab,
+    /// Peak-to-peak current ripple of phases a, b, c [A]: the spread of the phase current
+    /// about the chord from its value at the period's start to its value at the end (which
+    /// takes out the fundamental's slope), sampled at every edge, where the ripple turns.
+    pub ripple_pp_a: [f64; 3],
 }
+
+/// Phase-current samples kept per carrier period for the ripple (edges and plant-step
+/// boundaries; beyond that the last sample is overwritten).
+const MAX_SAMPLES: usize = 64;
 
 impl SwitchingModulator {
     /// A modulator for an inverter with parameters `p` (validated: the carrier is a whole
@@ -168,8 +184,47 @@ impl SwitchingModulator {
             acc_dc: 0.0,
             acc_i: [0.0; 2],
             acc_t: 0.0,
+            sample_t: [0.0; MAX_SAMPLES],
+            sample_i: [[0.0; 3]; MAX_SAMPLES],
+            n_samples: 0,
             last: PeriodAverages::default(),
+            max_ripple: 0.0,
         }
+    }
+
+    /// The largest peak-to-peak phase-current ripple of any carrier period so far [A].
+    pub fn max_ripple(&self) -> f64 {
+        self.max_ripple
+    }
+
+    fn sample(&mut self, t: f64, i: Ab) {
+        let k = self.n_samples.min(MAX_SAMPLES - 1);
+        self.sample_t[k] = t;
+        self.sample_i[k] = phase_currents(i);
+        self.n_samples = k + 1;
+    }
+
+    /// The ripple of the samples of the period just closed.
+    fn ripple(&self) -> [f64; 3] {
+        let n = self.n_samples;
+        if n < 3 {
+            return [0.0; 3];
+        }
+        let (t0, tn) = (self.sample_t[0], self.sample_t[n - 1]);
+        let span = tn - t0;
+        let mut out = [0.0; 3];
+        for (p, r) in out.iter_mut().enumerate() {
+            let (i0, i_n) = (self.sample_i[0][p], self.sample_i[n - 1][p]);
+            let (mut hi, mut lo) = (0.0f64, 0.0f64);
+            for j in 1..n - 1 {
+                let chord = i0 + (i_n - i0) * (self.sample_t[j] - t0) / span;
+                let dev = self.sample_i[j][p] - chord;
+                hi = hi.max(dev);
+                lo = lo.min(dev);
+            }
+            *r = hi - lo;
+        }
+        out
     }
 
     /// Carrier period T [s].
@@ -248,6 +303,7 @@ impl SwitchingModulator {
         self.acc_dc = 0.0;
         self.acc_i = [0.0; 2];
         self.acc_t = 0.0;
+        self.n_samples = 0;
         let (tp, td, start) = (self.period, self.dead_time, self.start);
         let mut edges = [0.0; MAX_EDGES];
         let mut n = 0;
@@ -340,7 +396,20 @@ impl SwitchingModulator {
     /// and the mean winding current `i1` [A]; when it reaches the period end (within `eps`),
     /// close the period's averages.
     #[inline(always)]
-    pub fn record(&mut self, legs: &Legs, u_dc: f64, i1: Ab, h: f64, t_end: f64, eps: f64) {
+    pub fn record(
+        &mut self,
+        legs: &Legs,
+        u_dc: f64,
+        (i_start, i_end): (Ab, Ab),
+        h: f64,
+        t_end: f64,
+        eps: f64,
+    ) {
+        if self.n_samples == 0 {
+            self.sample(t_end - h, i_start);
+        }
+        self.sample(t_end, i_end);
+        let i1 = [0.5 * (i_start[0] + i_end[0]), 0.5 * (i_start[1] + i_end[1])];
         for (acc, v) in self.acc_leg.iter_mut().zip(legs.leg_voltages(u_dc)) {
             *acc += v * h;
         }
@@ -356,7 +425,10 @@ impl SwitchingModulator {
                 leg_v: self.acc_leg.map(|x| x * inv),
                 dc_link_v: self.acc_dc * inv,
                 current_a: self.acc_i.map(|x| x * inv),
+                ripple_pp_a: self.ripple(),
             };
+            let worst = self.last.ripple_pp_a.iter().copied().fold(0.0, f64::max);
+            self.max_ripple = self.max_ripple.max(worst);
         }
     }
 }

@@ -67,6 +67,11 @@ pub struct RunReport {
     pub characteristics: Characteristics,
     /// Energy balance.
     pub energy: EnergyReport,
+    /// Largest peak-to-peak phase-current ripple within a carrier period, slewing and
+    /// derricking drive [A] (switching inverter, docs/model.md §7.6; 0 for the average-value
+    /// inverter).
+    #[serde(default)]
+    pub current_ripple_pp_a: [f64; 2],
 }
 
 impl RunReport {
@@ -79,6 +84,10 @@ impl RunReport {
             wall_s,
             characteristics,
             energy: plant.energy_balance().into(),
+            current_ripple_pp_a: [
+                plant.max_current_ripple(crate::model::DriveId::Slewing),
+                plant.max_current_ripple(crate::model::DriveId::Derricking),
+            ],
         }
     }
 }
