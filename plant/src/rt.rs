@@ -137,3 +137,17 @@ pub fn default_sigpipe() {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
+
+/// Send SIGKILL to every process of the process group `pgid` (a child started with
+/// `process_group(0)` leads its own group, whose id is its pid). Returns whether it was sent.
+pub fn kill_process_group(pgid: u32) -> bool {
+    let Ok(pgid) = libc::pid_t::try_from(pgid) else {
+        return false;
+    };
+    if pgid <= 1 {
+        return false;
+    }
+    // SAFETY: kill(2) with a negative pid only sends a signal to that process group; no memory
+    // is passed. pgid > 1, so neither every process (-1) nor our own group (0) is targeted.
+    unsafe { libc::kill(-pgid, libc::SIGKILL) == 0 }
+}

@@ -92,6 +92,31 @@ impl Instance {
         self.spawn("plant", cmd)
     }
 
+    /// Start a plant that traces every plant step (`--trace-rate 20000`, the default 50 µs
+    /// step) into `hil.csv` and writes its report to `hil.json` of the instance's folder, for
+    /// `duration_s` [s], with `extra` arguments: (the plant, the trace, the report), to compare
+    /// with [`simulate_reference`].
+    pub fn spawn_traced_plant(
+        &mut self,
+        duration_s: &str,
+        extra: &[&str],
+    ) -> (usize, PathBuf, PathBuf) {
+        let (trace, report) = (self.path("hil.csv"), self.path("hil.json"));
+        let mut args = vec![
+            "--duration",
+            duration_s,
+            "--trace-rate",
+            "20000",
+            "--trace",
+            trace.to_str().expect("UTF-8 path"),
+            "--report-json",
+            report.to_str().expect("UTF-8 path"),
+        ];
+        args.extend_from_slice(extra);
+        let plant = self.spawn_plant(&args);
+        (plant, trace, report)
+    }
+
     /// Start `crane-plant bridge --instance NAME --listen ENDPOINT ARGS...` (a crane-plant
     /// built with the `zenoh` feature).
     pub fn spawn_bridge(&mut self, listen: &str, args: &[&str]) -> usize {

@@ -151,19 +151,8 @@ fn lockstep_c_dol_reproduces_simulate_bit_for_bit() {
     let Some(dir) = c_programs() else { return };
     let mut inst = Instance::new("c-dol-bitwise");
     let (sim_trace, sim_report) = simulate_reference(&inst, 1.0);
-    let (hil_trace, hil_report) = (inst.path("hil.csv"), inst.path("hil.json"));
-    let plant = inst.spawn_plant(&[
-        "--command-timeout-ms",
-        "5000",
-        "--duration",
-        "1.0",
-        "--trace-rate",
-        "20000",
-        "--trace",
-        hil_trace.to_str().unwrap(),
-        "--report-json",
-        hil_report.to_str().unwrap(),
-    ]);
+    let (plant, hil_trace, hil_report) =
+        inst.spawn_traced_plant("1.0", &["--command-timeout-ms", "5000"]);
     let ctrl = spawn_c(&mut inst, dir, "crane-c-loop", &["--mode", "dol", "--json"]);
     let c = inst.wait(ctrl, LONG);
     assert!(c.status.success(), "C controller: {}", stderr(&c));

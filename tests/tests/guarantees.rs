@@ -30,18 +30,8 @@ fn running(s: &PlantState) -> bool {
 fn lockstep_is_bit_for_bit_on_a_loaded_machine_with_a_stopped_controller() {
     let mut inst = Instance::new("lockstep-under-load");
     let (sim_trace, sim_report) = simulate_reference(&inst, 0.5);
-    let (hil_trace, hil_report) = (inst.path("hil.csv"), inst.path("hil.json"));
     let _load = BusyLoad::start(4);
-    let plant = inst.spawn_plant(&[
-        "--duration",
-        "0.5",
-        "--trace-rate",
-        "20000",
-        "--trace",
-        hil_trace.to_str().unwrap(),
-        "--report-json",
-        hil_report.to_str().unwrap(),
-    ]);
+    let (plant, hil_trace, hil_report) = inst.spawn_traced_plant("0.5", &[]);
     let ctrl = inst.spawn_controller("dol-controller", &[]);
     let obs = inst.observer(LONG);
     wait_for_state(&obs, LONG, |s| s.period_index >= 1500).expect("the run gets going");

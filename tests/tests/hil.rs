@@ -22,20 +22,8 @@ fn json(path: &std::path::Path) -> serde_json::Value {
 fn lockstep_dol_through_the_hil_path_reproduces_simulate_bit_for_bit() {
     let mut inst = Instance::new("dol-bitwise");
     let (sim_trace, sim_report) = simulate_reference(&inst, 1.0);
-    let (hil_trace, hil_report) = (inst.path("hil.csv"), inst.path("hil.json"));
-
-    let plant = inst.spawn_plant(&[
-        "--command-timeout-ms",
-        "5000",
-        "--duration",
-        "1.0",
-        "--trace-rate",
-        "20000",
-        "--trace",
-        hil_trace.to_str().unwrap(),
-        "--report-json",
-        hil_report.to_str().unwrap(),
-    ]);
+    let (plant, hil_trace, hil_report) =
+        inst.spawn_traced_plant("1.0", &["--command-timeout-ms", "5000"]);
     let ctrl = inst.spawn_controller("dol-controller", &[]);
     let c = inst.wait(ctrl, LONG);
     assert!(c.status.success(), "controller: {}", stderr(&c));

@@ -11,18 +11,8 @@ use std::time::Duration;
 const DURATION_S: f64 = 1.0;
 
 fn hil_run(inst: &mut Instance, controller: &str) -> (std::path::PathBuf, serde_json::Value) {
-    let (trace, report) = (inst.path("hil.csv"), inst.path("hil.json"));
     let duration = DURATION_S.to_string();
-    let plant = inst.spawn_plant(&[
-        "--duration",
-        &duration,
-        "--trace-rate",
-        "20000",
-        "--trace",
-        trace.to_str().unwrap(),
-        "--report-json",
-        report.to_str().unwrap(),
-    ]);
+    let (plant, trace, report) = inst.spawn_traced_plant(&duration, &[]);
     let c = inst.spawn_controller(controller, &[]);
     let out = inst.wait(c, Duration::from_secs(120));
     assert!(out.status.success(), "{controller}: {}", stderr(&out));

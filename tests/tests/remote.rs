@@ -44,18 +44,8 @@ fn remote(endpoint: &str) -> [&str; 4] {
 fn lockstep_through_the_bridge_equals_simulate_bit_for_bit() {
     let mut inst = Instance::new("remote-bit-for-bit");
     let (sim_trace, sim_report) = simulate_reference(&inst, 0.5);
-    let (hil_trace, hil_report) = (inst.path("hil.csv"), inst.path("hil.json"));
     let ep = loopback_endpoint();
-    let plant = inst.spawn_plant(&[
-        "--duration",
-        "0.5",
-        "--trace-rate",
-        "20000",
-        "--trace",
-        hil_trace.to_str().unwrap(),
-        "--report-json",
-        hil_report.to_str().unwrap(),
-    ]);
+    let (plant, hil_trace, hil_report) = inst.spawn_traced_plant("0.5", &[]);
     let bridge = inst.spawn_bridge(&ep, &["--once"]);
     let ctrl = inst.spawn_controller("dol-controller", &remote(&ep));
     let c = inst.wait(ctrl, LONG);
@@ -364,17 +354,7 @@ fn a_controller_in_its_own_network_namespace_runs_lockstep_bit_for_bit_over_a_ve
     };
     let mut inst = Instance::new("remote-netns");
     let (sim_trace, sim_report) = simulate_reference(&inst, 0.3);
-    let (hil_trace, hil_report) = (inst.path("hil.csv"), inst.path("hil.json"));
-    let plant = inst.spawn_plant(&[
-        "--duration",
-        "0.3",
-        "--trace-rate",
-        "20000",
-        "--trace",
-        hil_trace.to_str().unwrap(),
-        "--report-json",
-        hil_report.to_str().unwrap(),
-    ]);
+    let (plant, hil_trace, hil_report) = inst.spawn_traced_plant("0.3", &[]);
     let ep = format!("tcp/{}:7447", net.addr_a);
     let mut cmd = VethPair::command_in(&net.a, &bin("crane-plant"));
     cmd.args([

@@ -126,10 +126,7 @@ fn measure(
             }
             _ => {
                 let pid = child.id();
-                let _ = Command::new("kill")
-                    .args(["-KILL", "--", &format!("-{pid}")])
-                    .stderr(Stdio::null())
-                    .status();
+                crate::rt::kill_process_group(pid);
                 let _ = child.kill();
                 let _ = child.wait();
                 remove_leftovers(pid, b.repeat, setup);

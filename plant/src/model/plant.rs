@@ -645,7 +645,19 @@ impl Plant {
 
     /// The inputs held over the next step.
     pub fn step_inputs(&self) -> StepInputs {
-        let input = |k: usize| DriveInput {
+        StepInputs {
+            drives: [self.drive_input(0), self.drive_input(1)],
+            links: [
+                (self.links[0].source_v, self.links[0].chopper_on),
+                (self.links[1].source_v, self.links[1].chopper_on),
+            ],
+            disturbance: self.disturbance,
+        }
+    }
+
+    /// The input of drive `k` held over the next step.
+    fn drive_input(&self, k: usize) -> DriveInput {
+        DriveInput {
             stage: match (&self.switching[k], self.inverters[k].output()) {
                 // The period-average voltage of the carrier period in force (the step replaces
                 // it by the legs between the edges).
@@ -657,14 +669,6 @@ impl Plant {
             conduction: self.conduction[k],
             brake: self.brakes[k].state().holds(),
             phase_a_open: self.inverters[k].phase_a_open(),
-        };
-        StepInputs {
-            drives: [input(0), input(1)],
-            links: [
-                (self.links[0].source_v, self.links[0].chopper_on),
-                (self.links[1].source_v, self.links[1].chopper_on),
-            ],
-            disturbance: self.disturbance,
         }
     }
 
@@ -896,10 +900,8 @@ impl Plant {
     /// derivative books them: (3/2)·u·i1 plus the iron loss while the inverter runs (none
     /// while it is off).
     pub fn terminal_now(&self, d: DriveId) -> (Ab, f64) {
-        let inputs = self.step_inputs();
-        let term = self
-            .model
-            .terminal(self.time(), &self.y, d, &inputs.drives[d.index()]);
+        let input = self.drive_input(d.index());
+        let term = self.model.terminal(self.time(), &self.y, d, &input);
         let i1 = stator_current(&self.y, d);
         let p = 1.5 * (term.u[0] * i1[0] + term.u[1] * i1[1]) + term.iron_loss;
         (term.u, p)
