@@ -118,6 +118,21 @@ pub(crate) fn guard_instance(
     Ok(Some(config))
 }
 
+/// Whether an open failure is what a crashed run's leftover segments look like (a version
+/// that is no version, a corrupted state), not a service of another protocol.
+fn leftover_of_a_crash(e: &(dyn std::error::Error + Send + Sync + 'static)) -> bool {
+    matches!(
+        e.downcast_ref::<PublishSubscribeOpenError>(),
+        Some(
+            PublishSubscribeOpenError::VersionMismatch
+                | PublishSubscribeOpenError::ServiceInCorruptedState
+        )
+    ) || matches!(
+        e.downcast_ref::<EventOpenError>(),
+        Some(EventOpenError::VersionMismatch | EventOpenError::ServiceInCorruptedState)
+    )
+}
+
 fn boxed(e: impl std::error::Error + Send + Sync + 'static) -> TransportError {
     Box::new(e)
 }
@@ -148,6 +163,14 @@ impl PlantConnection {
                 }
                 Err(ConnectError::Transport { what, .. })
                     if what == CREATING_THE_NODE && Instant::now() < deadline =>
+                {
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+                // A crashed run's garbled service segments read as another version or as
+                // corrupt until the starting plant has removed them: retried until the
+                // deadline, then reported as they are.
+                Err(ConnectError::IncompatibleService { ref source, .. })
+                    if leftover_of_a_crash(source.as_ref()) && Instant::now() < deadline =>
                 {
                     std::thread::sleep(Duration::from_millis(20));
                 }
