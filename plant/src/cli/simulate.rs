@@ -101,6 +101,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "  of which: motors {:.1} J in, chopper {:.1} J, diodes {:.1} J, supply line {:.1} J",
         e.motor_input_j, e.chopper_j, e.diode_j, e.line_j
     );
+    if e.inverter_conduction_j > 0.0 || e.inverter_switching_j > 0.0 {
+        println!(
+            "  switching inverters: conduction {:.1} J, switching {:.1} J",
+            e.inverter_conduction_j, e.inverter_switching_j
+        );
+    }
     if r.current_ripple_pp_a.iter().any(|&x| x > 0.0) {
         println!(
             "current ripple (switching inverter, largest peak-to-peak within a carrier period): slewing {:.3} A, derricking {:.3} A",

@@ -273,7 +273,8 @@ impl StageOutput {
     pub fn voltage(&self, u_dc: f64, t: f64) -> Option<Ab> {
         match *self {
             StageOutput::Voltage(w) => Some(w.applied(t, u_dc.max(0.0), FRAC_1_SQRT_3)),
-            StageOutput::Legs(l) => Some(l.voltage(u_dc)),
+            // Without the stator current the resistive device drops are left out.
+            StageOutput::Legs(l) => Some(l.voltage(u_dc, [0.0; 2])),
             StageOutput::Off => None,
         }
     }

@@ -39,5 +39,5 @@ pub use params::PlantParams;
 pub use plant::{Model, Plant};
 pub use sensors::{phase_currents, Encoder, MAX_WINDOW};
 pub use state::{idx, rotor_flux, stator_current, DriveId, StateVector, DOF, N};
-pub use switching::{svpwm_duties, Legs, PeriodAverages, SwitchingModulator};
+pub use switching::{svpwm_duties, Devices, Legs, PeriodAverages, SwitchingModulator};
 pub use validate::{fastest_mode, validate, ParamError, STABILITY_MARGIN};

@@ -62,11 +62,17 @@ pub struct EnergyBalance {
     pub diode_j: f64,
     /// Supply line resistance losses (part of `dissipated_j`).
     pub line_j: f64,
+    /// Conduction losses of the switching inverters' switches and diodes (part of
+    /// `dissipated_j`; 0 for the average-value inverter).
+    pub conduction_j: f64,
+    /// Switching energy of the switching inverters' commutations (part of `dissipated_j`).
+    pub switching_j: f64,
     /// Work of external disturbances on the crane.
     pub external_j: f64,
     /// Change of stored energy (kinetic + potential + magnetic + DC links).
     pub stored_change_j: f64,
-    /// Copper, damping, friction, gear, brake, chopper, diode and line losses.
+    /// Copper, iron, windage, damping, friction, gear, brake, chopper, diode, line and
+    /// inverter (conduction, switching) losses.
     pub dissipated_j: f64,
     /// input + external − stored change − dissipated.
     pub residual_j: f64,
@@ -133,6 +139,8 @@ impl Plant {
         let chopper_j = acc(idx::E_CHOPPER);
         let diode_j = acc(idx::E_DIODE) + self.diode_jump_loss();
         let line_j = acc(idx::E_LINE);
+        let conduction_j = acc(idx::E_CONDUCTION);
+        let switching_j = self.switching_loss();
         let dissipated_j = acc(idx::E_COPPER)
             + acc(idx::E_DAMPING)
             + acc(idx::E_FRICTION)
@@ -144,6 +152,8 @@ impl Plant {
             + chopper_j
             + diode_j
             + line_j
+            + conduction_j
+            + switching_j
             + self.jump_dissipated_j;
         let model = self.model();
         let stored_change_j = model.stored_energy(y) - model.stored_energy(y0);
@@ -153,6 +163,8 @@ impl Plant {
             chopper_j,
             diode_j,
             line_j,
+            conduction_j,
+            switching_j,
             external_j,
             stored_change_j,
             dissipated_j,

@@ -249,6 +249,27 @@ pub struct InverterParams {
     /// Over-current trip level: peak phase current |i1| [A] (latched fault). The default lets
     /// the paper's direct-on-line inrush through.
     pub overcurrent_trip_a: f64,
+    /// Switching model: on-state threshold voltage V_T0 of a conducting switch (IGBT) [V]; its
+    /// drop is V_T0 + r_T·|i|. The freewheeling diodes drop `dc-link.diode-forward-voltage-v`
+    /// + r_D·|i| whenever they conduct (dead time or reverse current). 0 for an ideal switch.
+    pub switch_threshold_v: f64,
+    /// Switching model: on-state slope resistance r_T of a conducting switch [Ω].
+    pub switch_resistance_ohm: f64,
+    /// Switching model: slope resistance r_D of a conducting freewheeling diode [Ω].
+    pub diode_resistance_ohm: f64,
+    /// Switching model: turn-on energy E_on of a switch [J] at `switching-energy-voltage-v` and
+    /// `switching-energy-current-a` (scaled linearly in link voltage and current), booked at
+    /// every hard turn-on and taken from the DC link.
+    pub turn_on_energy_j: f64,
+    /// Switching model: turn-off energy E_off of a switch [J] at the reference point.
+    pub turn_off_energy_j: f64,
+    /// Switching model: reverse-recovery energy E_rr of the diode a turning-on switch takes the
+    /// current from [J] at the reference point.
+    pub recovery_energy_j: f64,
+    /// Reference link voltage of the switching energies [V] (the datasheet's test voltage).
+    pub switching_energy_voltage_v: f64,
+    /// Reference current of the switching energies [A] (the datasheet's test current).
+    pub switching_energy_current_a: f64,
 }
 
 impl Default for InverterParams {
@@ -260,6 +281,16 @@ impl Default for InverterParams {
             dc_link_voltage_v: 560.0,
             one_period_delay: false,
             overcurrent_trip_a: 120.0,
+            // Magnitudes of a 1200 V, 25 A class IGBT module at 125 °C (no particular part):
+            // docs/model.md §7.6.
+            switch_threshold_v: 0.8,
+            switch_resistance_ohm: 0.04,
+            diode_resistance_ohm: 0.03,
+            turn_on_energy_j: 1.3e-3,
+            turn_off_energy_j: 1.7e-3,
+            recovery_energy_j: 0.9e-3,
+            switching_energy_voltage_v: 600.0,
+            switching_energy_current_a: 25.0,
         }
     }
 }

@@ -82,6 +82,8 @@ struct Terminal {
     di1: Ab,
     dpsi2: Ab,
     diode_loss: f64,
+    /// Conduction loss of a running switching inverter's devices [W].
+    conduction_loss: f64,
     /// Iron loss [W] (the iron conductance sits behind the inverter: none while it is off).
     iron_loss: f64,
     /// Current drawn from the DC link [A].
@@ -158,6 +160,7 @@ impl Model {
                     di1: rates.di1,
                     dpsi2: rates.dpsi2,
                     diode_loss: 0.0,
+                    conduction_loss: 0.0,
                     iron_loss: drive.machine.iron_loss(u),
                     link_current: if u_dc > 0.0 { p / u_dc } else { 0.0 },
                 }
@@ -177,6 +180,7 @@ impl Model {
                     di1: b.di1,
                     dpsi2,
                     diode_loss: b.diode_loss,
+                    conduction_loss: 0.0,
                     iron_loss: 0.0,
                     link_current: b.link_current,
                 }
@@ -185,9 +189,10 @@ impl Model {
     }
 
     /// Terminal of a running switching inverter between two edges: the leg voltages (rails and
-    /// dead-time diodes) applied to the motor; the link supplies Σ_k high_k·i_k of the terminal
-    /// currents (winding plus iron branch), the dead-time diodes dissipate −Σ_k v_d,k·i_k, so
-    /// that u_dc·i_link = (3/2)·u·i1 + iron loss + diode loss holds at every instant.
+    /// the drops of the conducting devices) applied to the motor; the link supplies
+    /// Σ_k high_k·i_k of the terminal currents (winding plus iron branch), the devices
+    /// dissipate Σ_k (high_k·u_dc − v_k)·i_k, so that
+    /// u_dc·i_link = (3/2)·u·i1 + iron loss + conduction loss holds at every instant.
     #[inline(always)]
     fn switching_terminal(
         drive: &Drive,
@@ -199,19 +204,19 @@ impl Model {
         input: &DriveInput,
     ) -> Terminal {
         let m = &drive.machine;
-        let mut u = legs.voltage(u_dc);
+        let mut u = legs.voltage(u_dc, i1);
         let mut rates = m.rates(i1, psi2, u, omega_m);
         if input.phase_a_open {
             u[0] = m.r1 * i1[0] + m.kr * rates.dpsi2[0];
             rates.di1[0] = 0.0;
         }
         let line = [i1[0] + m.g_fe * u[0], i1[1] + m.g_fe * u[1]];
-        let (link, diode_loss) = legs.link_current_and_diode_loss(line);
+        let (link, conduction_loss) = legs.link_current_and_conduction_loss(line, i1);
         let link_current = if input.phase_a_open {
             // The open leg carries no current: the link supplies what the motor and the
-            // diodes take.
+            // devices take.
             if u_dc > 0.0 {
-                (m.input_power(u, i1) + diode_loss) / u_dc
+                (m.input_power(u, i1) + conduction_loss) / u_dc
             } else {
                 0.0
             }
@@ -222,7 +227,8 @@ impl Model {
             u,
             di1: rates.di1,
             dpsi2: rates.dpsi2,
-            diode_loss,
+            diode_loss: 0.0,
+            conduction_loss,
             iron_loss: m.iron_loss(u),
             link_current,
         }
@@ -241,6 +247,7 @@ impl Model {
         let mut iron = 0.0;
         let mut windage = 0.0;
         let mut diode = 0.0;
+        let mut conduction = 0.0;
         let mut link_load = [0.0; 2];
         for d in DriveId::ALL {
             let k = d.index();
@@ -269,6 +276,7 @@ impl Model {
             iron += term.iron_loss;
             dy[idx::E_IN_SLEW + k] = 1.5 * (term.u[0] * i1[0] + term.u[1] * i1[1]) + term.iron_loss;
             diode += term.diode_loss;
+            conduction += term.conduction_loss;
             link_load[self.link_of[k]] += term.link_current;
         }
         let (mut grid, mut line, mut chopper) = (0.0, 0.0, 0.0);
@@ -292,6 +300,7 @@ impl Model {
         dy[idx::E_LINE] = line;
         dy[idx::E_CHOPPER] = chopper;
         dy[idx::E_DIODE] = diode;
+        dy[idx::E_CONDUCTION] = conduction;
         let a = self.mech.solve_accelerations(&q, &f);
         for i in 0..DOF {
             dy[i] = v[i];
@@ -367,6 +376,8 @@ pub struct Plant {
     /// Energy lost when a diode stops conducting within a step (a current set to zero at its
     /// crossing: a freewheeling phase, the rectifier) [J].
     pub(super) jump_diode_j: f64,
+    /// Switching energy of the switching inverters' commutations, taken from the DC links [J].
+    pub(super) switching_loss_j: f64,
     /// Freewheeling-diode conduction of each drive (used while its inverter is off).
     conduction: [Conduction; 2],
     /// Whether each inverter was running in the previous step.
@@ -453,6 +464,7 @@ impl Plant {
             jump_external_j: 0.0,
             jump_dissipated_j: 0.0,
             jump_diode_j: 0.0,
+            switching_loss_j: 0.0,
             conduction: [[0; 3]; 2],
             was_running: [false; 2],
             brakes: brakes(params),
@@ -502,6 +514,7 @@ impl Plant {
         self.jump_external_j = 0.0;
         self.jump_dissipated_j = 0.0;
         self.jump_diode_j = 0.0;
+        self.switching_loss_j = 0.0;
         self.conduction = [[0; 3]; 2];
         self.was_running = [false; 2];
         self.brakes = brakes(&self.params);
@@ -827,11 +840,16 @@ impl Plant {
             let mut before = [(0.0, [0.0; 2]); 2];
             for d in DriveId::ALL {
                 let k = d.index();
-                if let Some(m) = self.switching[k].as_ref().filter(|_| switching[k]) {
+                if let Some(m) = self.switching[k].as_mut().filter(|_| switching[k]) {
                     let i1 = stator_current(&self.y, d);
                     legs[k] = m.legs(mid, i1);
                     inputs.drives[k].stage = StageOutput::Legs(legs[k]);
-                    before[k] = (self.y[idx::U_DC + self.model.link_of[k]], i1);
+                    let j = self.model.link_of[k];
+                    let e = m.commutation_energy(&legs[k], i1, self.y[idx::U_DC + j]);
+                    if e > 0.0 {
+                        self.switching_loss_j += take_from_link(&mut self.y, &self.model, j, e);
+                    }
+                    before[k] = (self.y[idx::U_DC + j], i1);
                 }
             }
             let model = &self.model;
@@ -911,4 +929,27 @@ impl Plant {
     pub fn diode_jump_loss(&self) -> f64 {
         self.jump_diode_j
     }
+
+    /// Switching energy of the switching inverters' commutations since the start [J] (their
+    /// conduction losses are the accumulator `idx::E_CONDUCTION`).
+    pub fn switching_loss(&self) -> f64 {
+        self.switching_loss_j
+    }
+}
+
+/// Take the energy `e` [J] of a commutation from DC link `j`'s capacitor:
+/// ½C·(u'² − u²) = −e, at most down to 0 V (a shared link's mirror follows). Returns the energy
+/// taken.
+fn take_from_link(y: &mut StateVector, model: &Model, j: usize, e: f64) -> f64 {
+    let c = model.links[j].capacitance;
+    if c <= 0.0 {
+        return 0.0;
+    }
+    let u = y[idx::U_DC + j];
+    let after = (u * u - 2.0 * e / c).max(0.0).sqrt();
+    y[idx::U_DC + j] = after;
+    if model.link_of == [0, 0] {
+        y[idx::U_DC + 1] = after;
+    }
+    0.5 * c * (u * u - after * after)
 }

@@ -10,7 +10,7 @@ use nalgebra::SVector;
 /// Number of mechanical degrees of freedom.
 pub const DOF: usize = 6;
 /// Length of the state vector.
-pub const N: usize = 39;
+pub const N: usize = 40;
 
 /// The plant state: plain `f64`s on the stack.
 pub type StateVector = SVector<f64, N>;
@@ -70,6 +70,10 @@ pub mod idx {
     pub const E_CHOPPER: usize = 37;
     /// Diode forward losses: rectifiers and the freewheeling diodes of stopped inverters [J].
     pub const E_DIODE: usize = 38;
+    /// Conduction losses of running switching inverters: switches and freewheeling diodes
+    /// (dead time included) [J]. Their switching energies are booked per commutation
+    /// (`Plant::switching_loss`).
+    pub const E_CONDUCTION: usize = 39;
 }
 
 /// Which of the two drives.

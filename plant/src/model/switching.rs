@@ -38,43 +38,88 @@ const S3: f64 = 0.866_025_403_784_438_6;
 const AXES: [Ab; 3] = [[1.0, 0.0], [-0.5, S3], [-0.5, -S3]];
 
 /// The legs of a running switching inverter over one sub-interval (between two edges): which
-/// rail each leg is connected to and the forward drop of a conducting freewheeling diode.
+/// rail each leg is connected to and the on-state drop of the device that conducts there.
+///
+/// Leg k's voltage against the negative rail is v_k = high_k·u_dc + drop_v_k − drop_r_k·i_k:
+/// a switch carrying i_k drops V_T0 + r_T·|i_k| against the current, a diode V_f + r_D·|i_k|
+/// (upper switch for i_k > 0 on the positive rail, upper diode for i_k < 0; lower diode for
+/// i_k > 0 on the negative rail, lower switch for i_k < 0).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Legs {
     /// 1 while the leg is on the positive rail (upper switch or upper diode), else 0.
     pub high: [f64; 3],
-    /// Diode drop added to the rail voltage [V]: −V_f (lower diode), +V_f (upper diode) during
-    /// a dead time, 0 while a switch conducts.
-    pub diode_v: [f64; 3],
+    /// Threshold part of the conducting device's drop, signed against the phase current
+    /// (−V for i_k > 0, +V for i_k < 0, 0 without current) [V].
+    pub drop_v: [f64; 3],
+    /// Slope resistance of the conducting device [Ω].
+    pub drop_r: [f64; 3],
+    /// Whether the conducting device is a diode (else the switch, or nothing without current).
+    pub diode: [bool; 3],
 }
 
 impl Legs {
-    /// Leg voltages against the negative rail [V].
+    /// Leg voltages against the negative rail [V] with the phase currents `i` [A].
     #[inline(always)]
-    pub fn leg_voltages(&self, u_dc: f64) -> [f64; 3] {
-        std::array::from_fn(|k| self.high[k] * u_dc + self.diode_v[k])
+    pub fn leg_voltages(&self, u_dc: f64, i: [f64; 3]) -> [f64; 3] {
+        std::array::from_fn(|k| self.high[k] * u_dc + self.drop_v[k] - self.drop_r[k] * i[k])
     }
 
     /// The stator voltage (amplitude-invariant Clarke of the leg voltages; their common mode
-    /// drops out of the isolated star) [V].
+    /// drops out of the isolated star) with the winding currents `i1` through the devices [V].
     #[inline(always)]
-    pub fn voltage(&self, u_dc: f64) -> Ab {
-        let [a, b, c] = self.leg_voltages(u_dc);
+    pub fn voltage(&self, u_dc: f64, i1: Ab) -> Ab {
+        let [a, b, c] = self.leg_voltages(u_dc, phase_currents(i1));
         [(2.0 * a - b - c) / 3.0, (b - c) * (1.0 / 3f64.sqrt())]
     }
 
-    /// Current drawn from the positive rail, Σ high_k·i_k, and the power the conducting
-    /// freewheeling diodes dissipate, −Σ diode_v_k·i_k, for the terminal (line) currents `i`
-    /// (αβ, the winding current plus the iron-loss branch).
+    /// Current drawn from the positive rail, Σ high_k·i_k of the terminal (line) currents
+    /// `line` (αβ: the winding current plus the iron-loss branch), and the conduction loss of
+    /// the devices, Σ_k (high_k·u_dc − v_k)·i_k = Σ_k (r_k·i1_k − drop_v_k)·i_k, with the
+    /// winding currents `i1` setting the resistive drops: what the link gives minus what the
+    /// motor takes, exactly.
     #[inline(always)]
-    pub fn link_current_and_diode_loss(&self, i: Ab) -> (f64, f64) {
+    pub fn link_current_and_conduction_loss(&self, line: Ab, i1: Ab) -> (f64, f64) {
+        let w = phase_currents(i1);
         let (mut link, mut loss) = (0.0, 0.0);
-        for ((axis, high), diode_v) in AXES.iter().zip(self.high).zip(self.diode_v) {
-            let ik = axis[0] * i[0] + axis[1] * i[1];
-            link += high * ik;
-            loss -= diode_v * ik;
+        for (k, axis) in AXES.iter().enumerate() {
+            let ik = axis[0] * line[0] + axis[1] * line[1];
+            link += self.high[k] * ik;
+            loss += (self.drop_r[k] * w[k] - self.drop_v[k]) * ik;
         }
         (link, loss)
+    }
+}
+
+/// The semiconductors of a switching inverter: on-state drops and switching energies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Devices {
+    /// Switch threshold V_T0 [V].
+    pub switch_v: f64,
+    /// Switch slope resistance r_T [Ω].
+    pub switch_r: f64,
+    /// Diode threshold V_f [V].
+    pub diode_v: f64,
+    /// Diode slope resistance r_D [Ω].
+    pub diode_r: f64,
+    /// Energy of a hard turn-off (E_off) per volt of link and ampere of current [J/(V·A)].
+    pub turn_off: f64,
+    /// Energy of a hard turn-on with the opposite diode's recovery (E_on + E_rr) per volt and
+    /// ampere [J/(V·A)].
+    pub turn_on: f64,
+}
+
+impl Devices {
+    /// The devices of inverter parameters `p`, with the diodes' forward voltage `diode_v` [V].
+    pub fn new(p: &InverterParams, diode_v: f64) -> Self {
+        let per_va = 1.0 / (p.switching_energy_voltage_v * p.switching_energy_current_a);
+        Self {
+            switch_v: p.switch_threshold_v,
+            switch_r: p.switch_resistance_ohm,
+            diode_v,
+            diode_r: p.diode_resistance_ohm,
+            turn_off: p.turn_off_energy_j * per_va,
+            turn_on: (p.turn_on_energy_j + p.recovery_energy_j) * per_va,
+        }
     }
 }
 
@@ -105,7 +150,9 @@ pub struct SwitchingModulator {
     /// Carrier period T [s].
     period: f64,
     dead_time: f64,
-    diode_v: f64,
+    devices: Devices,
+    /// Rails of the legs in the previous sub-interval, if the inverter ran through it.
+    prev_high: Option<[f64; 3]>,
     /// A carrier period is in progress (the inverter runs).
     active: bool,
     /// Whether the duties of the previous period are known (continuous running).
@@ -159,7 +206,7 @@ const MAX_SAMPLES: usize = 64;
 impl SwitchingModulator {
     /// A modulator for an inverter with parameters `p` (validated: the carrier is a whole
     /// multiple of the control rate), plant step `dt` [s], `steps_per_period` plant steps per
-    /// control period and freewheeling diode drop `diode_v` [V].
+    /// control period and freewheeling diode forward voltage `diode_v` [V].
     pub fn new(p: &InverterParams, dt: f64, steps_per_period: u64, diode_v: f64) -> Self {
         let control_period = steps_per_period as f64 * dt;
         let n = (p.carrier_frequency_hz * control_period).round().max(1.0) as u64;
@@ -169,7 +216,8 @@ impl SwitchingModulator {
             dt,
             period: control_period / n as f64,
             dead_time: p.dead_time_s,
-            diode_v,
+            devices: Devices::new(p, diode_v),
+            prev_high: None,
             active: false,
             continuing: false,
             index: 0,
@@ -266,6 +314,33 @@ impl SwitchingModulator {
     pub fn stop(&mut self) {
         self.active = false;
         self.continuing = false;
+        self.prev_high = None;
+    }
+
+    /// The switching energy of the commutations into the sub-interval with `legs` [J]: every
+    /// leg whose rail changed since the previous sub-interval commutated its phase current
+    /// `i1` (winding currents, αβ) at link voltage `u_dc`. A commutation onto a diode is a hard
+    /// turn-off of the switch that carried the current (E_off); onto a switch, a hard turn-on
+    /// with the recovery of the diode it takes the current from (E_on + E_rr). Each scales
+    /// linearly with u_dc and |i_k| from the datasheet reference point. The first sub-interval
+    /// after a start has none (the gates come on from off).
+    pub fn commutation_energy(&mut self, legs: &Legs, i1: Ab, u_dc: f64) -> f64 {
+        let Some(prev) = self.prev_high.replace(legs.high) else {
+            return 0.0;
+        };
+        let i = phase_currents(i1);
+        let mut e = 0.0;
+        for k in 0..3 {
+            if legs.high[k] != prev[k] {
+                let per_va = if legs.diode[k] {
+                    self.devices.turn_off
+                } else {
+                    self.devices.turn_on
+                };
+                e += per_va * u_dc.max(0.0) * i[k].abs();
+            }
+        }
+        e
     }
 
     /// Whether a carrier period must begin at time `t` (none in progress, or the current one
@@ -362,11 +437,13 @@ impl SwitchingModulator {
     }
 
     /// The legs over the sub-interval whose midpoint is `mid` [s], with the winding currents
-    /// `i1` at its start choosing the conducting diode of a leg in dead time (a phase without
-    /// current takes its ideal state).
+    /// `i1` at its start choosing the conducting device of each leg: the diode of the phase
+    /// current in dead time, else the gated switch or, for a current against it, its diode (a
+    /// phase without current takes its ideal state and no drop).
     #[inline(always)]
     pub fn legs(&self, mid: f64, i1: Ab) -> Legs {
         let tau = mid - self.start;
+        let dev = &self.devices;
         let mut legs = Legs::default();
         for (k, axis) in AXES.iter().enumerate() {
             let now = self.ideal(self.duty[k], tau);
@@ -375,19 +452,28 @@ impl SwitchingModulator {
             } else {
                 self.ideal(self.duty_prev[k], tau - self.dead_time + self.period)
             };
-            if now == delayed {
-                legs.high[k] = f64::from(u8::from(now));
-                continue;
-            }
             let ik = axis[0] * i1[0] + axis[1] * i1[1];
-            if ik > 0.0 {
-                legs.diode_v[k] = -self.diode_v;
-            } else if ik < 0.0 {
-                legs.high[k] = 1.0;
-                legs.diode_v[k] = self.diode_v;
+            let high = if now == delayed || ik == 0.0 {
+                now
             } else {
-                legs.high[k] = f64::from(u8::from(now));
-            }
+                ik < 0.0
+            };
+            let diode = (high && ik < 0.0) || (!high && ik > 0.0);
+            let (v0, r) = if diode {
+                (dev.diode_v, dev.diode_r)
+            } else {
+                (dev.switch_v, dev.switch_r)
+            };
+            legs.high[k] = f64::from(u8::from(high));
+            legs.diode[k] = diode;
+            legs.drop_r[k] = r;
+            legs.drop_v[k] = if ik > 0.0 {
+                -v0
+            } else if ik < 0.0 {
+                v0
+            } else {
+                0.0
+            };
         }
         legs
     }
@@ -410,7 +496,11 @@ impl SwitchingModulator {
         }
         self.sample(t_end, i_end);
         let i1 = [0.5 * (i_start[0] + i_end[0]), 0.5 * (i_start[1] + i_end[1])];
-        for (acc, v) in self.acc_leg.iter_mut().zip(legs.leg_voltages(u_dc)) {
+        for (acc, v) in self
+            .acc_leg
+            .iter_mut()
+            .zip(legs.leg_voltages(u_dc, phase_currents(i1)))
+        {
             *acc += v * h;
         }
         self.acc_dc += u_dc * h;
@@ -481,10 +571,22 @@ mod tests {
         // Falling edge of every leg at 25 µs, dead until 27 µs.
         let positive_a = [10.0, 0.0]; // i_a > 0, i_b = i_c < 0
         let l = m.legs(26e-6, positive_a);
-        assert_eq!((l.high[0], l.diode_v[0]), (0.0, -1.0), "lower diode");
-        assert_eq!((l.high[1], l.diode_v[1]), (1.0, 1.0), "upper diode");
+        assert_eq!(
+            (l.high[0], l.drop_v[0], l.diode[0]),
+            (0.0, -1.0, true),
+            "lower diode"
+        );
+        assert_eq!(
+            (l.high[1], l.drop_v[1], l.diode[1]),
+            (1.0, 1.0, true),
+            "upper diode"
+        );
+        // After the dead time: phase a stays on its lower diode, b and c (current out of the
+        // motor) are on the lower switches, which drop V_T0 = 0.8 V against their current.
         let l = m.legs(28e-6, positive_a);
-        assert_eq!(l.diode_v, [0.0; 3]);
         assert_eq!(l.high, [0.0; 3]);
+        assert_eq!(l.drop_v, [-1.0, 0.8, 0.8]);
+        assert_eq!(l.diode, [true, false, false]);
+        assert_eq!(l.drop_r, [0.03, 0.04, 0.04]);
     }
 }

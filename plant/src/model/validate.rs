@@ -193,6 +193,32 @@ fn check_drive(c: &mut Check, prefix: &str, d: &DriveParams) {
         d.inverter.overcurrent_trip_a,
         ranges::TRIP_A,
     );
+    // The semiconductors of the switching model: on-state drops and switching energies.
+    for (name, v) in [
+        ("switch-threshold-v", d.inverter.switch_threshold_v),
+        ("switch-resistance-ohm", d.inverter.switch_resistance_ohm),
+        ("diode-resistance-ohm", d.inverter.diode_resistance_ohm),
+        ("turn-on-energy-j", d.inverter.turn_on_energy_j),
+        ("turn-off-energy-j", d.inverter.turn_off_energy_j),
+        ("recovery-energy-j", d.inverter.recovery_energy_j),
+    ] {
+        c.field(
+            format!("{ip}{name}"),
+            v,
+            (0.0..=10.0).contains(&v),
+            "a device value in [0, 10] (V, Ω or J)",
+        );
+    }
+    c.positive(
+        &ip,
+        "switching-energy-voltage-v",
+        d.inverter.switching_energy_voltage_v,
+    );
+    c.positive(
+        &ip,
+        "switching-energy-current-a",
+        d.inverter.switching_energy_current_a,
+    );
     c.non_negative(prefix, "brake-engage-delay-s", d.brake_engage_delay_s);
     c.non_negative(prefix, "brake-release-delay-s", d.brake_release_delay_s);
     for (name, v) in [

@@ -26,6 +26,12 @@ pub struct EnergyReport {
     /// Supply line resistance losses (part of `dissipated_j`).
     #[serde(default)]
     pub line_j: f64,
+    /// Switching inverters' conduction losses, switches and diodes (part of `dissipated_j`).
+    #[serde(default)]
+    pub inverter_conduction_j: f64,
+    /// Switching inverters' switching energy (part of `dissipated_j`).
+    #[serde(default)]
+    pub inverter_switching_j: f64,
     /// Work of external disturbances.
     pub external_j: f64,
     /// Change of stored (kinetic + potential + magnetic + DC-link) energy.
@@ -44,6 +50,8 @@ impl From<EnergyBalance> for EnergyReport {
             chopper_j: e.chopper_j,
             diode_j: e.diode_j,
             line_j: e.line_j,
+            inverter_conduction_j: e.conduction_j,
+            inverter_switching_j: e.switching_j,
             external_j: e.external_j,
             stored_change_j: e.stored_change_j,
             dissipated_j: e.dissipated_j,
