@@ -240,6 +240,11 @@ pub struct InverterParams {
     /// Switching model: dead time t_d per switching edge [s] (on-delay of the switch turning on;
     /// the leg follows the freewheeling diode of the phase current meanwhile). 0..T_c/4.
     pub dead_time_s: f64,
+    /// Switching model: update the duty cycles at the carrier's peak as well as at its valley
+    /// (the reference is sampled twice per carrier period, the currents too). The carrier
+    /// may then also be a whole multiple of half the control rate (a carrier period of two
+    /// control periods: one update per control period, alternately at valley and peak).
+    pub double_update: bool,
     /// Nominal DC-link voltage [V]: the rectifier's no-load output and the link's initial
     /// voltage. The stator voltage vector is limited to |u| ≤ u_dc/√3 of the actual link
     /// voltage (linear space-vector modulation).
@@ -278,6 +283,7 @@ impl Default for InverterParams {
             model: InverterModel::Average,
             carrier_frequency_hz: 10e3,
             dead_time_s: 2e-6,
+            double_update: false,
             dc_link_voltage_v: 560.0,
             one_period_delay: false,
             overcurrent_trip_a: 120.0,

@@ -817,18 +817,21 @@ impl Plant {
                 let Some(m) = self.switching[k].as_mut().filter(|_| on) else {
                     continue;
                 };
+                let u_dc = self.y[idx::U_DC + self.model.link_of[k]];
+                // A phasor is evaluated at the centre of the time its duty cycles hold: the
+                // carrier period, or its half with double update.
+                let hold = if m.double_update() { 0.5 } else { 1.0 } * m.carrier_period();
                 if m.needs_period(t, eps) {
                     let period = m.period_at(t, self.step_index, eps);
-                    let u_dc = self.y[idx::U_DC + self.model.link_of[k]];
-                    let centre = m.carrier_start(period) + 0.5 * m.carrier_period();
-                    let duty = match self.inverters[k].output() {
-                        StageOutput::Voltage(Waveform::Duty(d)) => d,
-                        StageOutput::Voltage(w) => {
-                            svpwm_duties(w.applied(centre, u_dc.max(0.0), FRAC_1_SQRT_3), u_dc)
-                        }
-                        StageOutput::Legs(_) | StageOutput::Off => [0.5; 3],
-                    };
-                    m.begin(period, duty);
+                    let centre = m.carrier_start(period) + 0.5 * hold;
+                    m.begin(
+                        period,
+                        reference_duty(self.inverters[k].output(), centre, u_dc),
+                    );
+                }
+                if m.needs_peak(t, eps) {
+                    let centre = m.period_start() + 0.75 * m.carrier_period();
+                    m.update_at_peak(reference_duty(self.inverters[k].output(), centre, u_dc));
                 }
                 next = next.min(m.next_edge(t, eps));
             }
@@ -896,7 +899,7 @@ impl Plant {
     /// control boundary both are the current time.
     pub fn current_sample_time(&self, d: DriveId) -> f64 {
         match &self.switching[d.index()] {
-            Some(m) => m.carrier_start(m.carrier_index_at_step(self.step_index)),
+            Some(m) => m.sample_time(self.step_index, self.time()),
             None => self.time(),
         }
     }
@@ -934,6 +937,19 @@ impl Plant {
     /// conduction losses are the accumulator `idx::E_CONDUCTION`).
     pub fn switching_loss(&self) -> f64 {
         self.switching_loss_j
+    }
+}
+
+/// The duty cycles of the stage output `out` for a carrier period (or half period) whose
+/// phasor is evaluated at `centre` [s], at link voltage `u_dc` [V] (duty cycles as sent; the
+/// zero vector while off).
+fn reference_duty(out: StageOutput, centre: f64, u_dc: f64) -> [f64; 3] {
+    match out {
+        StageOutput::Voltage(Waveform::Duty(d)) => d,
+        StageOutput::Voltage(w) => {
+            svpwm_duties(w.applied(centre, u_dc.max(0.0), FRAC_1_SQRT_3), u_dc)
+        }
+        StageOutput::Legs(_) | StageOutput::Off => [0.5; 3],
     }
 }
 

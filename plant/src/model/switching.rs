@@ -7,7 +7,9 @@
 //! valley (c = 0) at the period start, where the duty cycles are updated and the currents are
 //! sampled. Leg k's ideal gate signal is high (upper switch) while c(τ) < d_k, i.e. for
 //! τ < d_k·T/2 and τ ≥ T − d_k·T/2: one falling edge at d_k·T/2 and one rising edge at
-//! T − d_k·T/2 per period, pulses centred on the valley.
+//! T − d_k·T/2 per period, pulses centred on the valley. With double update the duty cycles are
+//! updated again at the peak (τ = T/2): the falling edge follows the valley's duty cycles d_k,
+//! the rising edge the peak's d'_k (T − d'_k·T/2).
 //!
 //! Dead time t_d (on-delay). A switch turns on t_d after its ideal edge, it turns off at the
 //! edge: upper gate = s*(t) ∧ s*(t − t_d), lower gate = ¬s*(t) ∧ ¬s*(t − t_d). While both are
@@ -30,8 +32,9 @@ use super::sensors::phase_currents;
 /// Breakpoints one carrier period can have per leg: the two edges, their two delayed ends, and
 /// the delayed rising edge of the previous period that spills into this one.
 const EDGES_PER_LEG: usize = 5;
-/// Fixed capacity of a period's breakpoints (three legs and the period end).
-pub const MAX_EDGES: usize = 3 * EDGES_PER_LEG + 1;
+/// Fixed capacity of a period's breakpoints (three legs, the peak with double update, and the
+/// period end).
+pub const MAX_EDGES: usize = 3 * EDGES_PER_LEG + 2;
 
 const S3: f64 = 0.866_025_403_784_438_6;
 /// Unit vectors of the phase axes a, b, c in the αβ plane: i_k = A_k · i1.
@@ -142,14 +145,20 @@ pub fn svpwm_duties(u: Ab, u_dc: f64) -> [f64; 3] {
 /// The switching modulator of one drive.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SwitchingModulator {
-    /// Carrier periods per control period n.
-    carriers_per_period: u64,
-    /// Plant steps per control period m.
-    steps_per_period: u64,
+    /// Carrier periods per group N: the smallest whole number of carrier periods that spans a
+    /// whole number of control periods (n = f_c·T_ctrl carriers per control period: N = n, or
+    /// N = 2n for a half-integer n with double update).
+    carriers_per_group: u64,
+    /// Plant steps per group (m per control period, times 1 or 2).
+    steps_per_group: u64,
     dt: f64,
     /// Carrier period T [s].
     period: f64,
     dead_time: f64,
+    /// Duty cycles updated at the peak as well as at the valley.
+    double_update: bool,
+    /// The peak's update of the period in progress is still due.
+    peak_pending: bool,
     devices: Devices,
     /// Rails of the legs in the previous sub-interval, if the inverter ran through it.
     prev_high: Option<[f64; 3]>,
@@ -160,7 +169,11 @@ pub struct SwitchingModulator {
     index: u64,
     start: f64,
     end: f64,
+    /// Duty cycles from the valley (the falling edges).
     duty: [f64; 3],
+    /// Duty cycles from the peak (the rising edges): `duty` without double update.
+    duty_rise: [f64; 3],
+    /// The previous period's `duty_rise` (its delayed rising edge may spill into this one).
     duty_prev: [f64; 3],
     edges: [f64; MAX_EDGES],
     n_edges: usize,
@@ -184,8 +197,10 @@ pub struct SwitchingModulator {
 pub struct PeriodAverages {
     /// Start of that carrier period [s].
     pub start_s: f64,
-    /// Its duty cycles.
+    /// Its duty cycles (from the valley: the falling edges).
     pub duty: [f64; 3],
+    /// Its duty cycles from the peak (the rising edges; `duty` without double update).
+    pub duty_rise: [f64; 3],
     /// Mean leg voltages against the negative rail [V].
     pub leg_v: [f64; 3],
     /// Mean link voltage [V].
@@ -205,17 +220,27 @@ const MAX_SAMPLES: usize = 64;
 
 impl SwitchingModulator {
     /// A modulator for an inverter with parameters `p` (validated: the carrier is a whole
-    /// multiple of the control rate), plant step `dt` [s], `steps_per_period` plant steps per
-    /// control period and freewheeling diode forward voltage `diode_v` [V].
+    /// multiple of the control rate, or of half of it with double update), plant step `dt`
+    /// [s], `steps_per_period` plant steps per control period and freewheeling diode forward
+    /// voltage `diode_v` [V].
     pub fn new(p: &InverterParams, dt: f64, steps_per_period: u64, diode_v: f64) -> Self {
         let control_period = steps_per_period as f64 * dt;
-        let n = (p.carrier_frequency_hz * control_period).round().max(1.0) as u64;
+        let half_periods = (2.0 * p.carrier_frequency_hz * control_period)
+            .round()
+            .max(1.0) as u64;
+        let (carriers, control_periods) = if half_periods.is_multiple_of(2) {
+            (half_periods / 2, 1)
+        } else {
+            (half_periods, 2)
+        };
         Self {
-            carriers_per_period: n,
-            steps_per_period,
+            carriers_per_group: carriers,
+            steps_per_group: control_periods * steps_per_period,
             dt,
-            period: control_period / n as f64,
+            period: (control_periods * steps_per_period) as f64 * dt / carriers as f64,
             dead_time: p.dead_time_s,
+            double_update: p.double_update,
+            peak_pending: false,
             devices: Devices::new(p, diode_v),
             prev_high: None,
             active: false,
@@ -224,6 +249,7 @@ impl SwitchingModulator {
             start: 0.0,
             end: 0.0,
             duty: [0.5; 3],
+            duty_rise: [0.5; 3],
             duty_prev: [0.5; 3],
             edges: [0.0; MAX_EDGES],
             n_edges: 0,
@@ -284,7 +310,7 @@ impl SwitchingModulator {
     /// coincides with a control-period boundary.
     #[inline(always)]
     pub fn carrier_start(&self, k: u64) -> f64 {
-        let (n, m) = (self.carriers_per_period, self.steps_per_period);
+        let (n, m) = (self.carriers_per_group, self.steps_per_group);
         let base = ((k / n) * m) as f64 * self.dt;
         let j = k % n;
         if j == 0 {
@@ -297,7 +323,28 @@ impl SwitchingModulator {
     /// The carrier period that contains plant step `step` (its start).
     #[inline(always)]
     pub fn carrier_index_at_step(&self, step: u64) -> u64 {
-        step * self.carriers_per_period / self.steps_per_period
+        step * self.carriers_per_group / self.steps_per_group
+    }
+
+    /// Whether the duty cycles are updated at the peak as well.
+    pub fn double_update(&self) -> bool {
+        self.double_update
+    }
+
+    /// The last update instant (valley, or peak with double update) at or before plant step
+    /// `step`'s start time `t` [s]: where the currents are sampled.
+    pub fn sample_time(&self, step: u64, t: f64) -> f64 {
+        let valley = self.carrier_start(self.carrier_index_at_step(step));
+        let peak = valley + 0.5 * self.period;
+        let eps = 1e-9 * self.dt;
+        if !self.double_update || t < peak - eps {
+            valley
+        } else if t <= peak + eps {
+            // A peak on a control boundary: the boundary's own time, bit for bit.
+            t
+        } else {
+            peak
+        }
     }
 
     /// Duty cycles in force.
@@ -365,20 +412,45 @@ impl SwitchingModulator {
     }
 
     /// Begin carrier period `k` with duty cycles `duty` (computed at its start): its edges and
-    /// their dead-time ends become the breakpoints of the plant step.
+    /// their dead-time ends become the breakpoints of the plant step (with double update the
+    /// rising edges provisionally, until the peak's duty cycles come).
     pub fn begin(&mut self, k: u64, duty: [f64; 3]) {
-        self.duty_prev = if self.continuing { self.duty } else { duty };
+        self.duty_prev = if self.continuing {
+            self.duty_rise
+        } else {
+            duty
+        };
         self.duty = duty;
+        self.duty_rise = duty;
         self.index = k;
         self.start = self.carrier_start(k);
         self.end = self.carrier_start(k + 1);
         self.active = true;
         self.continuing = true;
+        self.peak_pending = self.double_update;
         self.acc_leg = [0.0; 3];
         self.acc_dc = 0.0;
         self.acc_i = [0.0; 2];
         self.acc_t = 0.0;
         self.n_samples = 0;
+        self.list_edges();
+    }
+
+    /// Whether the peak's duty-cycle update is due at time `t` (double update only).
+    #[inline(always)]
+    pub fn needs_peak(&self, t: f64, eps: f64) -> bool {
+        self.peak_pending && t >= self.start + 0.5 * self.period - eps
+    }
+
+    /// The peak's duty cycles (double update): they set the rising edges of the second half.
+    pub fn update_at_peak(&mut self, duty: [f64; 3]) {
+        self.duty_rise = duty;
+        self.peak_pending = false;
+        self.list_edges();
+    }
+
+    /// The breakpoints of the period in progress, sorted.
+    fn list_edges(&mut self) {
         let (tp, td, start) = (self.period, self.dead_time, self.start);
         let mut edges = [0.0; MAX_EDGES];
         let mut n = 0;
@@ -390,7 +462,7 @@ impl SwitchingModulator {
         };
         for k in 0..3 {
             let fall = 0.5 * self.duty[k] * tp;
-            let rise = tp - fall;
+            let rise = tp - 0.5 * self.duty_rise[k] * tp;
             push(fall);
             push(rise);
             if td > 0.0 {
@@ -400,9 +472,12 @@ impl SwitchingModulator {
                 push(td - 0.5 * self.duty_prev[k] * tp);
             }
         }
+        if self.peak_pending {
+            push(0.5 * tp);
+        }
         edges[n] = self.end;
         n += 1;
-        // Insertion sort of at most 16 values (no allocation).
+        // Insertion sort of at most 17 values (no allocation).
         for i in 1..n {
             let mut j = i;
             while j > 0 && edges[j - 1] > edges[j] {
@@ -436,6 +511,17 @@ impl SwitchingModulator {
         tau < half || tau >= self.period - half
     }
 
+    /// Ideal gate signal of leg `k` in the period in progress at local time `tau` ∈ [0, T): the
+    /// valley's duty cycle before the peak, the peak's after it.
+    #[inline(always)]
+    fn gate(&self, k: usize, tau: f64) -> bool {
+        if tau < 0.5 * self.period {
+            self.ideal(self.duty[k], tau)
+        } else {
+            self.ideal(self.duty_rise[k], tau)
+        }
+    }
+
     /// The legs over the sub-interval whose midpoint is `mid` [s], with the winding currents
     /// `i1` at its start choosing the conducting device of each leg: the diode of the phase
     /// current in dead time, else the gated switch or, for a current against it, its diode (a
@@ -446,9 +532,9 @@ impl SwitchingModulator {
         let dev = &self.devices;
         let mut legs = Legs::default();
         for (k, axis) in AXES.iter().enumerate() {
-            let now = self.ideal(self.duty[k], tau);
+            let now = self.gate(k, tau);
             let delayed = if tau >= self.dead_time {
-                self.ideal(self.duty[k], tau - self.dead_time)
+                self.gate(k, tau - self.dead_time)
             } else {
                 self.ideal(self.duty_prev[k], tau - self.dead_time + self.period)
             };
@@ -512,6 +598,7 @@ impl SwitchingModulator {
             self.last = PeriodAverages {
                 start_s: self.start,
                 duty: self.duty,
+                duty_rise: self.duty_rise,
                 leg_v: self.acc_leg.map(|x| x * inv),
                 dc_link_v: self.acc_dc * inv,
                 current_a: self.acc_i.map(|x| x * inv),

@@ -35,10 +35,11 @@ pub enum ParamError {
     },
     /// The switching inverter's carrier is not synchronous with the control period.
     #[error(
-        "{drive}.inverter.carrier-frequency-hz = {carrier_frequency_hz} is not an integer \
-         multiple of the control rate 1/simulation.control-period-s = {control_rate_hz} Hz \
-         (the switching inverter updates once per carrier period, synchronous with the \
-         control period)"
+        "{drive}.inverter.carrier-frequency-hz = {carrier_frequency_hz} is not a whole \
+         multiple of {multiple_of_hz} Hz: the control rate 1/simulation.control-period-s = \
+         {control_rate_hz} Hz, or half of it with {drive}.inverter.double-update = true (the \
+         switching inverter updates its duty cycles at the carrier's valleys, with double \
+         update also at its peaks, synchronous with the control period)"
     )]
     CarrierNotMultiple {
         /// `slewing-drive` or `derricking-drive`.
@@ -47,6 +48,9 @@ pub enum ParamError {
         carrier_frequency_hz: f64,
         /// 1 / control period [Hz].
         control_rate_hz: f64,
+        /// What the carrier must be a multiple of: the control rate, half of it with double
+        /// update [Hz].
+        multiple_of_hz: f64,
     },
     /// The step is too large for the fastest mode of the model.
     #[error(
@@ -253,16 +257,19 @@ fn check_carrier(
             expected: "a carrier frequency in (0, 1e6] Hz",
         });
     }
-    let n = f * control_period_s;
+    // Update instants per control period: valleys (and peaks with double update).
+    let updates = if inv.double_update { 2.0 } else { 1.0 };
+    let n = updates * f * control_period_s;
     if n.round() < 1.0 || (n - n.round()).abs() > 1e-9 * n {
         return Err(ParamError::CarrierNotMultiple {
             drive,
             carrier_frequency_hz: f,
             control_rate_hz: 1.0 / control_period_s,
+            multiple_of_hz: 1.0 / (updates * control_period_s),
         });
     }
     let td = inv.dead_time_s;
-    let quarter = 0.25 * control_period_s / n.round();
+    let quarter = 0.25 / f;
     if !(td.is_finite() && td >= 0.0 && td <= quarter) {
         return Err(ParamError::OutOfRange {
             field: format!("{drive}.inverter.dead-time-s"),

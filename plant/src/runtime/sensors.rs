@@ -172,7 +172,8 @@ impl Sensors {
             encoder_speed_rad_s: speed,
             // The inverter measures its link at the sampling instant (no sensor error modelled).
             dc_link_voltage_v: plant.dc_link_voltage(d),
-            // The carrier valley for the switching inverter (where it samples), else now.
+            // The last update instant (carrier valley, or peak with double update) for the
+            // switching inverter, where it samples; else now.
             current_sample_time_s: plant.current_sample_time(d),
             chopper_duty: plant.chopper_duty(d),
             status: status_code(inv.status()),
