@@ -894,9 +894,9 @@ impl Plant {
     }
 
     /// When the phase currents the state reports were sampled [s]: the current time for the
-    /// average model; the last carrier valley (the start of the carrier period containing the
-    /// current time, where the switching inverter samples) for the switching model. At a
-    /// control boundary both are the current time.
+    /// average model; the last update instant of the switching model (the carrier valley that
+    /// starts the carrier period containing the current time, or its peak with double update),
+    /// where it samples. At a control boundary both are the current time.
     pub fn current_sample_time(&self, d: DriveId) -> f64 {
         match &self.switching[d.index()] {
             Some(m) => m.sample_time(self.step_index, self.time()),

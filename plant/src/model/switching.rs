@@ -1,7 +1,8 @@
 //! Switching two-level inverter of one drive: symmetric triangular carrier, regular-sampled
-//! pulse-width modulation with one duty-cycle update per carrier period, dead time with the
-//! current-sign dependent leg voltage, and the exact switching instants as breakpoints of the
-//! plant step (the plant integrates the smooth motor between them, never across an edge).
+//! pulse-width modulation with one duty-cycle update per carrier period (two with double
+//! update), dead time with the current-sign dependent leg voltage, the devices' on-state drops
+//! and switching energies, and the exact switching instants as breakpoints of the plant step
+//! (the plant integrates the smooth motor between them, never across an edge).
 //!
 //! Carrier. A symmetric triangle c(τ) ∈ [0, 1] over each carrier period [t_s, t_s + T], with its
 //! valley (c = 0) at the period start, where the duty cycles are updated and the currents are
@@ -16,14 +17,15 @@
 //! off the leg follows the freewheeling diode that carries the phase current: current into the
 //! motor (i_k > 0) through the lower diode, the leg at −V_f; out of it through the upper diode,
 //! the leg at u_dc + V_f. Per period the leg's high time is therefore shortened by t_d for
-//! i_k > 0 and lengthened by t_d for i_k < 0: the average leg voltage errs by
-//! −sign(i_k)·t_d·f_c·(u_dc + 2·V_f).
+//! i_k > 0 and lengthened by t_d for i_k < 0: with ideal devices the average leg voltage errs
+//! by −sign(i_k)·t_d·f_c·u_dc (the devices' drops: [`Legs`], docs/model.md §7.6).
 //!
 //! References. Duty cycles are used as sent. An αβ vector or a rotating phasor is limited to
 //! u_dc/√3 of the link voltage at the period start and converted by sinusoidal PWM with min-max
 //! zero-sequence injection (equivalent to SVPWM with equal zero vectors); the phasor is
-//! evaluated at the centre of the carrier period, t_s + T/2, so that the period's average vector
-//! is the continuous phasor's mean over the period (to (ωT)²/24 in amplitude).
+//! evaluated at the centre of the time its duty cycles hold, t_s + T/2 (t_s + T/4 and t_s + 3T/4
+//! with double update), so that the period's average vector is the continuous phasor's mean
+//! over the period (to (ωT)²/24 in amplitude).
 
 use super::motor::Ab;
 use super::params::InverterParams;
@@ -347,9 +349,14 @@ impl SwitchingModulator {
         }
     }
 
-    /// Duty cycles in force.
+    /// Duty cycles in force (of the half period in progress with double update).
     pub fn duty(&self) -> [f64; 3] {
-        self.duty
+        // Before the peak's update the valley's; after it (double update) the peak's.
+        if self.peak_pending {
+            self.duty
+        } else {
+            self.duty_rise
+        }
     }
 
     /// Averages over the last completed carrier period.
