@@ -29,6 +29,58 @@ pub fn rk4_step<const N: usize>(
     }
 }
 
+/// [`rk4_step`] with the derivative written into buffers of the integrator instead of returned,
+/// and told which of the three distinct node times a stage is at: `f(node, t, y, dy)` with
+/// node 0 at t, node 1 at t + h/2 (stages 2 and 3) and node 2 at t + h, so that an input that
+/// depends only on time (a rotating phasor) can be evaluated once per node by the caller. The
+/// same floating-point operations in the same order as [`rk4_step`] (bit-identical results),
+/// without moving 4 stage vectors and 3 intermediate states through return values.
+#[inline(always)]
+pub fn rk4_step_nodes<const N: usize>(
+    y: &mut SVector<f64, N>,
+    t: f64,
+    h: f64,
+    mut f: impl FnMut(usize, f64, &SVector<f64, N>, &mut SVector<f64, N>),
+) {
+    let half = 0.5 * h;
+    let t_mid = t + half;
+    let mut k1 = SVector::<f64, N>::zeros();
+    let mut k2 = SVector::<f64, N>::zeros();
+    let mut k3 = SVector::<f64, N>::zeros();
+    let mut k4 = SVector::<f64, N>::zeros();
+    let mut tmp = SVector::<f64, N>::zeros();
+    f(0, t, y, &mut k1);
+    axpy_into(&mut tmp, y, &k1, half);
+    f(1, t_mid, &tmp, &mut k2);
+    axpy_into(&mut tmp, y, &k2, half);
+    f(1, t_mid, &tmp, &mut k3);
+    axpy_into(&mut tmp, y, &k3, h);
+    f(2, t + h, &tmp, &mut k4);
+    let sixth = h / 6.0;
+    let (k1, k2, k3, k4) = (k1.as_slice(), k2.as_slice(), k3.as_slice(), k4.as_slice());
+    for (i, yi) in y.as_mut_slice().iter_mut().enumerate() {
+        *yi += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth;
+    }
+}
+
+/// `out = y + k·h` (the same operation as [`axpy`]).
+#[inline(always)]
+fn axpy_into<const N: usize>(
+    out: &mut SVector<f64, N>,
+    y: &SVector<f64, N>,
+    k: &SVector<f64, N>,
+    h: f64,
+) {
+    for ((o, yi), ki) in out
+        .as_mut_slice()
+        .iter_mut()
+        .zip(y.as_slice())
+        .zip(k.as_slice())
+    {
+        *o = yi + ki * h;
+    }
+}
+
 /// `y + k·h`.
 #[inline(always)]
 fn axpy<const N: usize>(y: &SVector<f64, N>, k: &SVector<f64, N>, h: f64) -> SVector<f64, N> {
@@ -56,6 +108,31 @@ mod tests {
         };
         let ratio = err(20) / err(40);
         assert!((ratio - 16.0).abs() < 1.0, "ratio {ratio}");
+    }
+
+    /// The node form gives the same bits as the closure form, and reports nodes 0, 1, 1, 2 at
+    /// the times t, t + h/2, t + h/2, t + h.
+    #[test]
+    fn node_form_is_bit_identical_to_the_closure_form() {
+        let f = |t: f64, y: &SVector<f64, 3>| {
+            SVector::<f64, 3>::new(y[1], -y[0] * (1.0 + 0.1 * t.sin()), (y[0] * y[2]).cos())
+        };
+        let mut a = SVector::<f64, 3>::new(1.0, 0.2, -0.3);
+        let mut b = a;
+        let h = 0.013;
+        let mut seen = Vec::new();
+        for k in 0..500 {
+            let t = f64::from(k) * h;
+            rk4_step(&mut a, t, h, f);
+            rk4_step_nodes(&mut b, t, h, |node, ts, y, dy| {
+                if k == 0 {
+                    seen.push((node, ts));
+                }
+                *dy = f(ts, y);
+            });
+        }
+        assert_eq!(a, b);
+        assert_eq!(seen, [(0, 0.0), (1, 0.5 * h), (1, 0.5 * h), (2, h)]);
     }
 
     /// A time-dependent right-hand side y' = cos(t): fourth order only if every stage is

@@ -202,7 +202,7 @@ impl InverterStage {
     /// balanced currents) exceeds the trip level. Returns true when
     /// it tripped now.
     pub fn check_current(&mut self, i1: Ab) -> bool {
-        if self.fault != Fault::Overcurrent && i1[0].hypot(i1[1]) > self.trip_current {
+        if self.fault != Fault::Overcurrent && above(i1, self.trip_current) {
             self.fault = Fault::Overcurrent;
             self.delayed = (VoltageCommand::default(), false);
             return true;
@@ -279,12 +279,59 @@ impl StageOutput {
     }
 }
 
+/// `|i| > limit`, the same answer as `i[0].hypot(i[1]) > limit`, without the libm call away from
+/// the limit: |i|² = i·i is computed with a relative error of a few ulp, so outside a band of
+/// ±10⁻⁶ around limit² the comparison of the squares decides; inside it (and for limits whose
+/// square is not a normal float) `hypot` does.
+#[inline(always)]
+fn above(i: Ab, limit: f64) -> bool {
+    let m2 = i[0] * i[0] + i[1] * i[1];
+    let l2 = limit * limit;
+    if l2.is_normal() {
+        if m2 < l2 * (1.0 - 1e-6) {
+            return false;
+        }
+        if m2 > l2 * (1.0 + 1e-6) {
+            return true;
+        }
+    }
+    i[0].hypot(i[1]) > limit
+}
+
 /// 1/√3: the SVPWM linear limit per volt of DC link.
 pub const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The trip comparison without hypot agrees with hypot's, also next to the limit, for
+    /// tiny, huge and non-finite currents.
+    #[test]
+    fn current_limit_comparison_agrees_with_hypot() {
+        let limits = [0.0, 1e-200, 1e-3, 1.0, 25.0, 36.0, 1e200, f64::INFINITY];
+        let mut currents = vec![
+            [0.0, 0.0],
+            [f64::NAN, 0.0],
+            [f64::INFINITY, 1.0],
+            [-1e300, 1e300],
+            [3e-170, 0.0],
+        ];
+        for k in 0..2000 {
+            let a = f64::from(k) * 0.618_033_988_749_895 % 1.0 * std::f64::consts::TAU;
+            for r in [1e-3, 0.999_999_9, 1.0, 1.000_000_1, 25.0, 36.0, 1e199] {
+                currents.push([r * a.cos(), r * a.sin()]);
+            }
+        }
+        for &l in &limits {
+            for &i in &currents {
+                for s in [1.0, 25.0, 36.0] {
+                    let i = [i[0] * s, i[1] * s];
+                    assert_eq!(above(i, l), i[0].hypot(i[1]) > l, "{i:?} {l}");
+                }
+            }
+        }
+    }
 
     fn stage() -> InverterStage {
         InverterStage::new(&InverterParams {

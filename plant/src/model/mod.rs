@@ -26,7 +26,7 @@ mod validate;
 
 pub use brake::BrakeState;
 pub use dc_link::DcLinkParams;
-pub use integrator::rk4_step;
+pub use integrator::{rk4_step, rk4_step_nodes};
 pub use inverter::{CommandOutcome, Fault, InverterStage, InverterStatus, VoltageCommand};
 pub use mechanics::{Coordinates, Disturbance};
 pub use modulator::{

@@ -173,6 +173,18 @@ pub enum Waveform {
 }
 
 impl Waveform {
+    /// The same law with its time dependence evaluated at `t` [s]: a rotating vector becomes the
+    /// held vector it is at `t` (its angle's sin/cos computed once here, not in each RK4 stage
+    /// at that time); held vectors and duty cycles do not depend on time. `frozen_at(t)` applies
+    /// bit-identically what `self` applies at `t`.
+    #[inline(always)]
+    pub fn frozen_at(&self, t: f64) -> Waveform {
+        match self {
+            Self::Rotating(p) => Self::Held(p.at(t)),
+            Self::Held(_) | Self::Duty(_) => *self,
+        }
+    }
+
     /// The voltage at simulated time `t` [s] and actual DC-link voltage `u_dc` [V], where a
     /// vector reference (held or rotating) saturates onto the circle `limit_per_volt`·u_dc
     /// (the modulator's linear range, 1/√3 for SVPWM). Duty cycles need no limit: their

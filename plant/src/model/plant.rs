@@ -5,7 +5,7 @@ use super::brake::{BrakeState, BrakeTimer};
 use super::dc_link::{LinkCoefficients, LinkSwitches};
 use super::diode_bridge::{self, Conduction};
 use super::drive::DriveTrain;
-use super::integrator::rk4_step;
+use super::integrator::{rk4_step, rk4_step_nodes};
 use super::inverter::{
     CommandOutcome, Fault, InverterStage, InverterStatus, StageOutput, VoltageCommand,
     FRAC_1_SQRT_3,
@@ -59,6 +59,21 @@ pub struct StepInputs {
     pub links: [(f64, bool); 2],
     /// External loads.
     pub disturbance: Disturbance,
+}
+
+impl StepInputs {
+    /// The inputs with every time-dependent voltage law evaluated at `t` [s]
+    /// ([`Waveform::frozen_at`]): what the derivative sees at `t`, bit for bit.
+    #[inline(always)]
+    pub fn frozen_at(&self, t: f64) -> StepInputs {
+        let mut out = *self;
+        for d in &mut out.drives {
+            if let StageOutput::Voltage(w) = &d.stage {
+                d.stage = StageOutput::Voltage(w.frozen_at(t));
+            }
+        }
+        out
+    }
 }
 
 /// The pure model: coefficients and the derivative function.
@@ -232,8 +247,15 @@ impl Model {
     /// it inside a step).
     #[inline(always)]
     pub fn derivative(&self, t: f64, y: &StateVector, inp: &StepInputs) -> StateVector {
-        let (q, v) = split(y);
         let mut dy = StateVector::zeros();
+        self.derivative_into(t, y, inp, &mut dy);
+        dy
+    }
+
+    /// [`Model::derivative`] written into `dy` (every element is written).
+    #[inline(always)]
+    pub fn derivative_into(&self, t: f64, y: &StateVector, inp: &StepInputs, dy: &mut StateVector) {
+        let (q, v) = split(y);
         let (mut f, pw) = self.mech.generalised_forces(&q, &v, &inp.disturbance);
         let mut copper = [0.0; 2];
         let mut gear_loss = 0.0;
@@ -306,7 +328,6 @@ impl Model {
         dy[idx::E_IRON] = iron;
         dy[idx::E_WINDAGE] = windage;
         dy[idx::E_EXTERNAL] = pw.external;
-        dy
     }
 
     /// Energy stored in the plant [J]: kinetic, potential, magnetic, and in the DC links
@@ -339,13 +360,26 @@ impl Model {
 /// products of up to three such values stay normal.
 const FLUSH_TO_ZERO: f64 = 1e-100;
 
+/// Written as a select over every element (not a conditional store), so that the loop
+/// compiles to vector compares and blends without branches.
 #[inline(always)]
 fn flush_tiny(y: &mut StateVector) {
     for v in y.as_mut_slice() {
-        if v.abs() < FLUSH_TO_ZERO {
-            *v = 0.0;
-        }
+        *v = if v.abs() < FLUSH_TO_ZERO { 0.0 } else { *v };
     }
+}
+
+/// Whether every element is finite: the same answer as `is_finite` on each, from the exponent
+/// bits (all ones for ±∞ and NaN; adding 1 at the exponent's lowest bit then carries into the
+/// sign bit), OR-ed over the vector without branches, so that it vectorises.
+#[inline(always)]
+fn all_finite(y: &StateVector) -> bool {
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    const EXPONENT_LSB: u64 = 1 << 52;
+    let carry = y.as_slice().iter().fold(0u64, |acc, v| {
+        acc | ((v.to_bits() & EXPONENT) + EXPONENT_LSB)
+    });
+    carry & (1 << 63) == 0
 }
 
 /// The running plant: model, state, inverter stages and the step counter.
@@ -765,8 +799,16 @@ impl Plant {
         }
         if switching == [false; 2] {
             let model = &self.model;
-            rk4_step(&mut self.y, t0, self.dt, |t, y| {
-                model.derivative(t, y, &inputs)
+            // The voltage laws at the three node times of the step (a rotating phasor's sin/cos
+            // once per node instead of once per stage), the same times rk4_step_nodes reports.
+            let h = self.dt;
+            let nodes = [
+                inputs.frozen_at(t0),
+                inputs.frozen_at(t0 + 0.5 * h),
+                inputs.frozen_at(t0 + h),
+            ];
+            rk4_step_nodes(&mut self.y, t0, h, |node, t, y, dy| {
+                model.derivative_into(t, y, &nodes[node], dy)
             });
         } else {
             self.integrate_between_edges(inputs, t0, switching);
@@ -784,7 +826,7 @@ impl Plant {
         {
             self.inverters[DriveId::Derricking.index()].trip(Fault::LimitSwitch);
         }
-        if self.diverged_at.is_none() && !self.y.as_slice().iter().all(|v| v.is_finite()) {
+        if self.diverged_at.is_none() && !all_finite(&self.y) {
             self.diverged_at = Some(self.step_index);
         }
     }
@@ -910,5 +952,49 @@ impl Plant {
     /// Energy the freewheeling and rectifier diodes lost in conduction stops [J].
     pub fn diode_jump_loss(&self) -> f64 {
         self.jump_diode_j
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The branch-free finiteness test agrees with `is_finite` on every kind of value, in
+    /// every position of the state.
+    #[test]
+    fn all_finite_agrees_with_is_finite() {
+        let values = [
+            0.0,
+            -0.0,
+            1.0,
+            -3.5e300,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -f64::NAN,
+        ];
+        for &v in &values {
+            for i in 0..crate::model::N {
+                let mut y = StateVector::from_element(1.0);
+                y[i] = v;
+                assert_eq!(all_finite(&y), v.is_finite(), "{v} at {i}");
+            }
+        }
+    }
+
+    /// Flushing sets exactly the magnitudes below 1e-100 to zero.
+    #[test]
+    fn flush_tiny_zeroes_only_tiny_values() {
+        let mut y = StateVector::from_element(2e-100);
+        y[0] = 9.9e-101;
+        y[1] = -9.9e-101;
+        y[2] = 5e-324;
+        y[3] = -1e-100;
+        flush_tiny(&mut y);
+        assert_eq!(&y.as_slice()[..4], &[0.0, 0.0, 0.0, -1e-100]);
+        assert!(y.as_slice()[4..].iter().all(|&v| v == 2e-100));
     }
 }
