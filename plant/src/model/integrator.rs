@@ -44,18 +44,16 @@ pub fn rk4_step_nodes<const N: usize>(
 ) {
     let half = 0.5 * h;
     let t_mid = t + half;
-    let mut k1 = SVector::<f64, N>::zeros();
-    let mut k2 = SVector::<f64, N>::zeros();
-    let mut k3 = SVector::<f64, N>::zeros();
-    let mut k4 = SVector::<f64, N>::zeros();
-    let mut tmp = SVector::<f64, N>::zeros();
-    f(0, t, y, &mut k1);
-    axpy_into(&mut tmp, y, &k1, half);
-    f(1, t_mid, &tmp, &mut k2);
-    axpy_into(&mut tmp, y, &k2, half);
-    f(1, t_mid, &tmp, &mut k3);
-    axpy_into(&mut tmp, y, &k3, h);
-    f(2, t + h, &tmp, &mut k4);
+    // The four stages and the intermediate state, zeroed in one go.
+    let mut buffers = [SVector::<f64, N>::zeros(); 5];
+    let [k1, k2, k3, k4, tmp] = &mut buffers;
+    f(0, t, y, k1);
+    axpy_into(tmp, y, k1, half);
+    f(1, t_mid, tmp, k2);
+    axpy_into(tmp, y, k2, half);
+    f(1, t_mid, tmp, k3);
+    axpy_into(tmp, y, k3, h);
+    f(2, t + h, tmp, k4);
     let sixth = h / 6.0;
     let (k1, k2, k3, k4) = (k1.as_slice(), k2.as_slice(), k3.as_slice(), k4.as_slice());
     for (i, yi) in y.as_mut_slice().iter_mut().enumerate() {
