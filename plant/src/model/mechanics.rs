@@ -13,6 +13,7 @@
 
 use super::params::{CraneParams, ResistanceParams};
 use super::state::{idx, DOF};
+use super::trig;
 
 /// tanh(x), with the saturated range answered inline: for |x| ≥ 20, tanh(x) rounds to ±1 in
 /// f64 (1 − tanh(20) ≈ 8·10⁻¹⁸ < half an ulp of 1), so the result is bit-identical to
@@ -172,7 +173,7 @@ impl CraneMechanics {
     ) -> (Coordinates, MechanicalPowers) {
         let (x, z) = (q[idx::X], q[idx::Z]);
         let (dphi, dpsi, dx, dz) = (v[idx::PHI], v[idx::PSI], v[idx::X], v[idx::Z]);
-        let (s, c) = (q[idx::PHI] - q[idx::PSI]).sin_cos();
+        let (s, c) = trig::sin_cos(q[idx::PHI] - q[idx::PSI]);
         let k = self.k_pend;
         let tower = self.tower_torque(q, v);
         let rope = self.rope_force(q, v);

@@ -22,6 +22,7 @@ mod plant;
 mod sensors;
 mod state;
 mod switching;
+mod trig;
 mod validate;
 
 pub use brake::BrakeState;
