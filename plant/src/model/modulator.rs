@@ -10,6 +10,7 @@
 //!   voltages d·U_dc, whose common mode the star-connected motor does not see.
 
 use super::motor::Ab;
+use super::trig;
 
 /// Which command mode a reference is in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -43,6 +44,26 @@ impl Phasor {
     pub fn at(&self, t: f64) -> Ab {
         let (s, c) = (self.angle_rad + self.speed_rad_s * (t - self.epoch_s)).sin_cos();
         [self.amplitude_v * c, self.amplitude_v * s]
+    }
+
+    /// The vector at the RK4 node times t, t + h/2 and t + h: [`Phasor::at`] at t, then rotated
+    /// by ω·h/2 and ω·h (their sin/cos from the small-angle polynomials of `trig.rs`, libm for
+    /// rotations above 1/8 rad): one libm sin_cos per step instead of three. The rotated
+    /// vectors agree with `at(t + h/2)`, `at(t + h)` to a few ulps of the amplitude (checked
+    /// against them in the tests), and are the more accurate in long runs, where the angle
+    /// θ₀ + ω·(t − t₀) of `at` rounds to the ulp of a large number.
+    #[inline(always)]
+    pub fn at_nodes(&self, t: f64, h: f64) -> [Ab; 3] {
+        let u = self.at(t);
+        let rotate = |angle: f64| {
+            let (s, c) = trig::sin_cos(angle);
+            [c * u[0] - s * u[1], s * u[0] + c * u[1]]
+        };
+        [
+            u,
+            rotate(self.speed_rad_s * (0.5 * h)),
+            rotate(self.speed_rad_s * h),
+        ]
     }
 }
 
@@ -185,6 +206,16 @@ impl Waveform {
         }
     }
 
+    /// [`Waveform::frozen_at`] at the RK4 node times t, t + h/2 and t + h, a rotating vector
+    /// through [`Phasor::at_nodes`] (not bit-identical to `frozen_at` at each node: a few ulps).
+    #[inline(always)]
+    pub fn frozen_at_nodes(&self, t: f64, h: f64) -> [Waveform; 3] {
+        match self {
+            Self::Rotating(p) => p.at_nodes(t, h).map(Self::Held),
+            Self::Held(_) | Self::Duty(_) => [*self; 3],
+        }
+    }
+
     /// The voltage at simulated time `t` [s] and actual DC-link voltage `u_dc` [V], where a
     /// vector reference (held or rotating) saturates onto the circle `limit_per_volt`·u_dc
     /// (the modulator's linear range, 1/√3 for SVPWM). Duty cycles need no limit: their
@@ -227,6 +258,44 @@ mod tests {
         let [a, b] = p.at(3.0 + 0.005); // a quarter period later
         assert!((a - 100.0 * (0.5 + PI / 2.0).cos()).abs() < 1e-9);
         assert!((b - 100.0 * (0.5 + PI / 2.0).sin()).abs() < 1e-9);
+    }
+
+    /// The node vectors of one step against the phasor evaluated at each node time, early and
+    /// late in a run, both directions, a slow and a fast phasor (2.5 kHz: rotation by more
+    /// than 1/8 rad per step goes through libm).
+    #[test]
+    fn node_vectors_agree_with_the_phasor_at_the_node_times() {
+        for speed in [2.0 * PI * 50.0, -2.0 * PI * 50.0, 3.0, 2.0 * PI * 2500.0] {
+            for t in [0.0, 0.012_345, 987.654_321] {
+                let p = Phasor {
+                    amplitude_v: 310.0,
+                    angle_rad: speed * (t - 1e-4),
+                    speed_rad_s: speed,
+                    epoch_s: t - 1e-4,
+                };
+                let h = 50e-6;
+                let nodes = p.at_nodes(t, h);
+                assert_eq!(nodes[0], p.at(t));
+                // Late in a run the angle of `at` itself rounds at ~1e-13 rad.
+                let tol = 310.0 * (1e-14 + 2e-16 * (speed * t).abs());
+                for (u, tn) in nodes.iter().zip([t, t + 0.5 * h, t + h]) {
+                    let d = p.at(tn);
+                    assert!(
+                        (u[0] - d[0]).abs() < tol && (u[1] - d[1]).abs() < tol,
+                        "speed {speed} t {t}: {u:?} vs {d:?}"
+                    );
+                }
+            }
+        }
+        let w = Waveform::Rotating(Phasor {
+            amplitude_v: 1.0,
+            angle_rad: 0.0,
+            speed_rad_s: 1.0,
+            epoch_s: 0.0,
+        });
+        assert!(matches!(w.frozen_at_nodes(0.0, 1e-4)[2], Waveform::Held(_)));
+        let held = Waveform::Held([1.0, 2.0]);
+        assert_eq!(held.frozen_at_nodes(0.3, 1e-4), [held; 3]);
     }
 
     #[test]

@@ -74,6 +74,21 @@ impl StepInputs {
         }
         out
     }
+
+    /// The inputs at the RK4 node times t, t + h/2 and t + h ([`Waveform::frozen_at_nodes`]).
+    #[inline(always)]
+    pub fn frozen_at_nodes(&self, t: f64, h: f64) -> [StepInputs; 3] {
+        let mut out = [*self; 3];
+        for k in 0..2 {
+            if let StageOutput::Voltage(w) = &self.drives[k].stage {
+                let w = w.frozen_at_nodes(t, h);
+                for (node, w) in out.iter_mut().zip(w) {
+                    node.drives[k].stage = StageOutput::Voltage(w);
+                }
+            }
+        }
+        out
+    }
 }
 
 /// The pure model: coefficients and the derivative function.
@@ -800,13 +815,9 @@ impl Plant {
         if switching == [false; 2] {
             let model = &self.model;
             // The voltage laws at the three node times of the step (a rotating phasor's sin/cos
-            // once per node instead of once per stage), the same times rk4_step_nodes reports.
+            // once per step, rotated to the other two nodes), the times rk4_step_nodes reports.
             let h = self.dt;
-            let nodes = [
-                inputs.frozen_at(t0),
-                inputs.frozen_at(t0 + 0.5 * h),
-                inputs.frozen_at(t0 + h),
-            ];
+            let nodes = inputs.frozen_at_nodes(t0, h);
             rk4_step_nodes(&mut self.y, t0, h, |node, t, y, dy| {
                 model.derivative_into(t, y, &nodes[node], dy)
             });
