@@ -74,6 +74,8 @@ pub struct LinkCoefficients {
     pub diode_drop: f64,
     /// 1 / R_ch [S] (0 without chopper).
     pub chopper_conductance: f64,
+    /// R_d + R_c [Ω], precomputed.
+    total_resistance: f64,
 }
 
 /// Power flows of one link at one instant [W] and its state rates.
@@ -96,11 +98,14 @@ pub struct LinkRates {
 impl LinkCoefficients {
     /// Coefficients for a link of `capacitance` [F] at supply angular frequency `omega`.
     pub fn new(p: &DcLinkParams, capacitance: f64, omega: f64) -> Self {
+        let resistance = 2.0 * p.line_resistance_ohm;
+        let commutation = 3.0 * omega * p.line_inductance_h / std::f64::consts::PI;
         Self {
             capacitance,
             inductance: 2.0 * p.line_inductance_h,
-            resistance: 2.0 * p.line_resistance_ohm,
-            commutation: 3.0 * omega * p.line_inductance_h / std::f64::consts::PI,
+            resistance,
+            commutation,
+            total_resistance: resistance + commutation,
             diode_drop: 2.0 * p.diode_forward_voltage_v,
             chopper_conductance: if p.chopper_enabled {
                 1.0 / p.chopper_resistance_ohm
@@ -118,7 +123,7 @@ impl LinkCoefficients {
         if self.capacitance == 0.0 {
             return LinkRates::default();
         }
-        let drive = e_r - (self.resistance + self.commutation) * i_r - self.diode_drop - u;
+        let drive = e_r - self.total_resistance * i_r - self.diode_drop - u;
         let (di, i) = if i_r > 0.0 || drive > 0.0 {
             (drive / self.inductance, i_r)
         } else {

@@ -35,6 +35,8 @@ pub struct DriveTrain {
     reduced_rotor: f64,
     /// Mechanism inertia behind the gear I_m = I − u²·J_r [kg·m²].
     mechanism_inertia: f64,
+    /// J_r·u [kg·m²], precomputed (the product the expression forms first).
+    rotor_inertia_ratio: f64,
     /// 1 / I [1/(kg·m²)].
     inv_total_inertia: f64,
     /// a = (η − 1)/(η + 1) of the efficiency regularisation (≤ 0).
@@ -70,6 +72,7 @@ impl DriveTrain {
             rotor_inertia: p.rotor_inertia_kgm2,
             reduced_rotor,
             mechanism_inertia: total_inertia - reduced_rotor,
+            rotor_inertia_ratio: p.rotor_inertia_kgm2 * p.gear_ratio,
             inv_total_inertia: 1.0 / total_inertia,
             eff_a: (eta - 1.0) / (eta + 1.0),
             inv_power_scale: 1.0 / p.efficiency_power_scale_w,
@@ -95,7 +98,7 @@ impl DriveTrain {
         } else {
             (m_em, 0.0)
         };
-        let n = m_shaft * self.mechanism_inertia - self.rotor_inertia * self.ratio * f_c;
+        let n = m_shaft * self.mechanism_inertia - self.rotor_inertia_ratio * f_c;
         let s = saturating_tanh(n * omega_m * self.inv_total_inertia * self.inv_power_scale);
         let as_ = self.eff_a * s;
         let den = self.mechanism_inertia * (1.0 - as_) + self.reduced_rotor * (1.0 + as_);

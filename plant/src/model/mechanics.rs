@@ -70,6 +70,10 @@ pub struct CraneMechanics {
     inv_i3: f64,
     inv_m: f64,
     inv_m3: f64,
+    /// 2·m, 2·m3 (Coriolis terms) and −r, precomputed (the same bits as the expressions).
+    two_m: f64,
+    two_m3: f64,
+    neg_r: f64,
 }
 
 /// External loads on the crane (wind), constant over a step.
@@ -122,6 +126,9 @@ impl CraneMechanics {
             inv_i3: 1.0 / c.derricking_drive_inertia_kgm2,
             inv_m: 1.0 / c.load_mass_kg,
             inv_m3: 1.0 / c.trolley_mass_kg,
+            two_m: 2.0 * c.load_mass_kg,
+            two_m3: 2.0 * c.trolley_mass_kg,
+            neg_r: -c.drum_radius_m,
         }
     }
 
@@ -130,6 +137,7 @@ impl CraneMechanics {
         self.m = kg;
         self.k_pend = kg * self.g / self.h;
         self.inv_m = 1.0 / kg;
+        self.two_m = 2.0 * kg;
     }
 
     /// Elastic-viscous torque in the slewing drive ("tower torque") C1(α−φ) + b1(α̇−φ̇) [N·m].
@@ -183,10 +191,10 @@ impl CraneMechanics {
 
         let mut f = [0.0; DOF];
         f[idx::ALPHA] = -tower;
-        f[idx::BETA] = -self.r * rope;
+        f[idx::BETA] = self.neg_r * rope;
         f[idx::PHI] =
-            dist.slewing_torque_nm - m2 - pend_torque + tower - 2.0 * self.m3 * z * dz * dphi;
-        f[idx::PSI] = pend_torque + x * dist.load_tangential_force_n - 2.0 * self.m * x * dx * dpsi;
+            dist.slewing_torque_nm - m2 - pend_torque + tower - self.two_m3 * z * dz * dphi;
+        f[idx::PSI] = pend_torque + x * dist.load_tangential_force_n - self.two_m * x * dx * dpsi;
         f[idx::X] = self.m * x * dpsi * dpsi + dist.load_radial_force_n - k * (x - z * c);
         f[idx::Z] = self.m3 * z * dphi * dphi + rope - w - k * (z - x * c);
 

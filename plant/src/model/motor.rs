@@ -70,6 +70,14 @@ pub struct InductionMachine {
     inv_l2: f64,
     /// 1 / (σ·L1) [1/H], precomputed.
     inv_sigma_l1: f64,
+    /// −R2, (3/2)·p·k_r, (3/2)·R1, (3/2)·R2, (3/2)·G_fe: the constant factors of the rates,
+    /// the torque and the losses, precomputed (the same products the expressions form first,
+    /// so the same bits).
+    neg_r2: f64,
+    torque_coeff: f64,
+    stator_copper_coeff: f64,
+    rotor_copper_coeff: f64,
+    iron_coeff: f64,
 }
 
 /// Time derivatives of one machine's electrical states.
@@ -112,6 +120,11 @@ impl InductionMachine {
             k_fw: m.friction_windage_nms2_per_rad2,
             inv_l2: 1.0 / l2,
             inv_sigma_l1: 1.0 / sigma_l1,
+            neg_r2: -m.rotor_resistance_ohm,
+            torque_coeff: 1.5 * f64::from(m.pole_pairs) * (l12 / l2),
+            stator_copper_coeff: 1.5 * m.stator_resistance_ohm,
+            rotor_copper_coeff: 1.5 * m.rotor_resistance_ohm,
+            iron_coeff: 1.5 * m.iron_loss_conductance_s,
         }
     }
 
@@ -132,8 +145,8 @@ impl InductionMachine {
         let w = self.p * omega_m;
         let jpsi = rot90(psi2);
         let dpsi2 = [
-            -self.r2 * i2[0] + w * jpsi[0],
-            -self.r2 * i2[1] + w * jpsi[1],
+            self.neg_r2 * i2[0] + w * jpsi[0],
+            self.neg_r2 * i2[1] + w * jpsi[1],
         ];
         let di1 = [
             (u[0] - self.r1 * i1[0] - self.kr * dpsi2[0]) * self.inv_sigma_l1,
@@ -145,7 +158,7 @@ impl InductionMachine {
     /// Electromagnetic torque [N·m] on the rotor, positive in the positive phase sequence.
     #[inline(always)]
     pub fn torque(&self, i1: Ab, psi2: Ab) -> f64 {
-        1.5 * self.p * self.kr * (psi2[0] * i1[1] - psi2[1] * i1[0])
+        self.torque_coeff * (psi2[0] * i1[1] - psi2[1] * i1[0])
     }
 
     /// Electrical input power [W] of the three phases: (3/2)·u·(i1 + G_fe·u), winding plus
@@ -158,7 +171,7 @@ impl InductionMachine {
     /// Iron loss [W]: (3/2)·G_fe·|u|².
     #[inline(always)]
     pub fn iron_loss(&self, u: Ab) -> f64 {
-        1.5 * self.g_fe * dot(u, u)
+        self.iron_coeff * dot(u, u)
     }
 
     /// Friction and windage torque against the rotor [N·m]: k_fw·ω_m·|ω_m|.
@@ -171,7 +184,10 @@ impl InductionMachine {
     #[inline(always)]
     pub fn copper_losses(&self, i1: Ab, psi2: Ab) -> [f64; 2] {
         let i2 = self.rotor_current(i1, psi2);
-        [1.5 * self.r1 * dot(i1, i1), 1.5 * self.r2 * dot(i2, i2)]
+        [
+            self.stator_copper_coeff * dot(i1, i1),
+            self.rotor_copper_coeff * dot(i2, i2),
+        ]
     }
 
     /// Stored magnetic energy [J]: (3/4)(ψ1·i1 + ψ2·i2).
