@@ -47,23 +47,19 @@ impl Phasor {
     }
 
     /// The vector at the RK4 node times t, t + h/2 and t + h: [`Phasor::at`] at t, then rotated
-    /// by ω·h/2 and ω·h (their sin/cos from the small-angle polynomials of `trig.rs`, libm for
-    /// rotations above 1/8 rad): one libm sin_cos per step instead of three. The rotated
+    /// by ω·h/2 (its sin/cos from the small-angle polynomials of `trig.rs`, libm above 1/8 rad)
+    /// and by ω·h (the double angle): one libm sin_cos per step instead of three. The rotated
     /// vectors agree with `at(t + h/2)`, `at(t + h)` to a few ulps of the amplitude (checked
     /// against them in the tests), and are the more accurate in long runs, where the angle
     /// θ₀ + ω·(t − t₀) of `at` rounds to the ulp of a large number.
     #[inline(always)]
     pub fn at_nodes(&self, t: f64, h: f64) -> [Ab; 3] {
         let u = self.at(t);
-        let rotate = |angle: f64| {
-            let (s, c) = trig::sin_cos(angle);
-            [c * u[0] - s * u[1], s * u[0] + c * u[1]]
-        };
-        [
-            u,
-            rotate(self.speed_rad_s * (0.5 * h)),
-            rotate(self.speed_rad_s * h),
-        ]
+        let rotate = |(s, c): (f64, f64)| [c * u[0] - s * u[1], s * u[0] + c * u[1]];
+        let (s, c) = trig::sin_cos(self.speed_rad_s * (0.5 * h));
+        // The rotation by ω·h: the double angle of the one by ω·h/2.
+        let full = (2.0 * s * c, c * c - s * s);
+        [u, rotate((s, c)), rotate(full)]
     }
 }
 

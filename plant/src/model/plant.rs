@@ -375,25 +375,21 @@ impl Model {
 /// products of up to three such values stay normal.
 const FLUSH_TO_ZERO: f64 = 1e-100;
 
-/// Written as a select over every element (not a conditional store), so that the loop
-/// compiles to vector compares and blends without branches.
+/// Flush the state's tiny values to zero and tell whether every value is finite, in one
+/// branch-free pass that vectorises: the flush is a select (not a conditional store); the
+/// finiteness is the same answer as `is_finite` on each value, from the exponent bits (all
+/// ones for ±∞ and NaN; adding 1 at the exponent's lowest bit then carries into the sign bit)
+/// OR-ed over the vector. Flushing changes no value's finiteness.
 #[inline(always)]
-fn flush_tiny(y: &mut StateVector) {
-    for v in y.as_mut_slice() {
-        *v = if v.abs() < FLUSH_TO_ZERO { 0.0 } else { *v };
-    }
-}
-
-/// Whether every element is finite: the same answer as `is_finite` on each, from the exponent
-/// bits (all ones for ±∞ and NaN; adding 1 at the exponent's lowest bit then carries into the
-/// sign bit), OR-ed over the vector without branches, so that it vectorises.
-#[inline(always)]
-fn all_finite(y: &StateVector) -> bool {
+fn flush_tiny_all_finite(y: &mut StateVector) -> bool {
     const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
     const EXPONENT_LSB: u64 = 1 << 52;
-    let carry = y.as_slice().iter().fold(0u64, |acc, v| {
-        acc | ((v.to_bits() & EXPONENT) + EXPONENT_LSB)
-    });
+    let mut carry = 0u64;
+    for v in y.as_mut_slice() {
+        let x = *v;
+        carry |= (x.to_bits() & EXPONENT) + EXPONENT_LSB;
+        *v = if x.abs() < FLUSH_TO_ZERO { 0.0 } else { x };
+    }
     carry & (1 << 63) == 0
 }
 
@@ -824,7 +820,10 @@ impl Plant {
         } else {
             self.integrate_between_edges(inputs, t0, switching);
         }
-        flush_tiny(&mut self.y);
+        // Checked before the links' switching below, which sets only finite values (a
+        // rectifier current below zero to zero; a shared bus's unused second voltage, whose
+        // rate is zero, to the first).
+        let finite = flush_tiny_all_finite(&mut self.y);
         self.step_index += 1;
         for d in DriveId::ALL {
             let i1 = stator_current(&self.y, d);
@@ -837,7 +836,7 @@ impl Plant {
         {
             self.inverters[DriveId::Derricking.index()].trip(Fault::LimitSwitch);
         }
-        if self.diverged_at.is_none() && !all_finite(&self.y) {
+        if self.diverged_at.is_none() && !finite {
             self.diverged_at = Some(self.step_index);
         }
     }
@@ -991,7 +990,9 @@ mod tests {
             for i in 0..crate::model::N {
                 let mut y = StateVector::from_element(1.0);
                 y[i] = v;
-                assert_eq!(all_finite(&y), v.is_finite(), "{v} at {i}");
+                let flushed = if v.abs() < FLUSH_TO_ZERO { 0.0 } else { v };
+                assert_eq!(flush_tiny_all_finite(&mut y), v.is_finite(), "{v} at {i}");
+                assert!(y[i] == flushed || (v.is_nan() && y[i].is_nan()));
             }
         }
     }
@@ -1004,7 +1005,7 @@ mod tests {
         y[1] = -9.9e-101;
         y[2] = 5e-324;
         y[3] = -1e-100;
-        flush_tiny(&mut y);
+        assert!(flush_tiny_all_finite(&mut y));
         assert_eq!(&y.as_slice()[..4], &[0.0, 0.0, 0.0, -1e-100]);
         assert!(y.as_slice()[4..].iter().all(|&v| v == 2e-100));
     }
