@@ -15,16 +15,16 @@ use super::params::{CraneParams, ResistanceParams};
 use super::state::{idx, DOF};
 use super::trig;
 
-/// tanh(x), with the saturated range answered inline: for |x| ≥ 20, tanh(x) rounds to ±1 in
-/// f64 (1 − tanh(20) ≈ 8·10⁻¹⁸ < half an ulp of 1), so the result is bit-identical to
-/// `x.tanh()` while the regularisations of friction, brake and gear, which run saturated
-/// almost all the time, skip the libm call.
+/// tanh(x) of the regularisations of friction, brake and gear ([`trig::tanh`], within two
+/// ulps of libm's), with the saturated range answered inline: for |x| ≥ 20, tanh(x) rounds to
+/// ±1 in f64 (1 − tanh(20) ≈ 8·10⁻¹⁸ < half an ulp of 1); they run saturated most of the time
+/// while moving, and near zero (in the series range) while held.
 #[inline(always)]
 pub(super) fn saturating_tanh(x: f64) -> f64 {
     if x.abs() >= 20.0 {
         1f64.copysign(x)
     } else {
-        x.tanh()
+        trig::tanh(x)
     }
 }
 
