@@ -76,15 +76,28 @@ pub fn tanh(x: f64) -> f64 {
     let a = x.abs();
     if a < TANH_SERIES {
         let x2 = x * x;
-        let (last, rest) = TANH_COEFFS.split_last().expect("non-empty");
-        let mut p = *last;
-        for &c in rest.iter().rev() {
-            p = c + x2 * p;
-        }
+        // Near zero (a held brake, a gear at rest) the series through x¹⁵ suffices: its first
+        // omitted term is below 10⁻¹⁹ relative for |x| < 0.1.
+        let p = if a < TANH_SHORT_SERIES {
+            horner(&TANH_COEFFS[..TANH_SHORT_TERMS], x2)
+        } else {
+            horner(&TANH_COEFFS, x2)
+        };
         return x + x * x2 * p;
     }
     let t = (-2.0 * a).exp();
     (1.0 - 2.0 * t / (1.0 + t)).copysign(x)
+}
+
+/// Below this |x|, [`tanh`] sums only the first [`TANH_SHORT_TERMS`] coefficients.
+const TANH_SHORT_SERIES: f64 = 0.1;
+const TANH_SHORT_TERMS: usize = 7;
+
+/// c₀ + x2·(c₁ + x2·(c₂ + …)).
+#[inline(always)]
+fn horner(c: &[f64], x2: f64) -> f64 {
+    let (last, rest) = c.split_last().expect("non-empty");
+    rest.iter().rev().fold(*last, |p, &ci| ci + x2 * p)
 }
 
 #[cfg(test)]
