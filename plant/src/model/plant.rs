@@ -5,7 +5,7 @@ use super::brake::{BrakeState, BrakeTimer};
 use super::dc_link::{LinkCoefficients, LinkSwitches};
 use super::diode_bridge::{self, Conduction};
 use super::drive::DriveTrain;
-use super::integrator::rk4_step;
+use super::integrator::{rk4_step, rk4_step_nodes};
 use super::inverter::{
     CommandOutcome, Fault, InverterStage, InverterStatus, StageOutput, VoltageCommand,
     FRAC_1_SQRT_3,
@@ -59,6 +59,36 @@ pub struct StepInputs {
     pub links: [(f64, bool); 2],
     /// External loads.
     pub disturbance: Disturbance,
+}
+
+impl StepInputs {
+    /// The inputs with every time-dependent voltage law evaluated at `t` [s]
+    /// ([`Waveform::frozen_at`]): what the derivative sees at `t`, bit for bit.
+    #[inline(always)]
+    pub fn frozen_at(&self, t: f64) -> StepInputs {
+        let mut out = *self;
+        for d in &mut out.drives {
+            if let StageOutput::Voltage(w) = &d.stage {
+                d.stage = StageOutput::Voltage(w.frozen_at(t));
+            }
+        }
+        out
+    }
+
+    /// The inputs at the RK4 node times t, t + h/2 and t + h ([`Waveform::frozen_at_nodes`]).
+    #[inline(always)]
+    pub fn frozen_at_nodes(&self, t: f64, h: f64) -> [StepInputs; 3] {
+        let mut out = [*self; 3];
+        for k in 0..2 {
+            if let StageOutput::Voltage(w) = &self.drives[k].stage {
+                let w = w.frozen_at_nodes(t, h);
+                for (node, w) in out.iter_mut().zip(w) {
+                    node.drives[k].stage = StageOutput::Voltage(w);
+                }
+            }
+        }
+        out
+    }
 }
 
 /// The pure model: coefficients and the derivative function.
@@ -238,8 +268,15 @@ impl Model {
     /// it inside a step).
     #[inline(always)]
     pub fn derivative(&self, t: f64, y: &StateVector, inp: &StepInputs) -> StateVector {
-        let (q, v) = split(y);
         let mut dy = StateVector::zeros();
+        self.derivative_into(t, y, inp, &mut dy);
+        dy
+    }
+
+    /// [`Model::derivative`] written into `dy` (every element is written).
+    #[inline(always)]
+    pub fn derivative_into(&self, t: f64, y: &StateVector, inp: &StepInputs, dy: &mut StateVector) {
+        let (q, v) = split(y);
         let (mut f, pw) = self.mech.generalised_forces(&q, &v, &inp.disturbance);
         let mut copper = [0.0; 2];
         let mut gear_loss = 0.0;
@@ -315,7 +352,6 @@ impl Model {
         dy[idx::E_IRON] = iron;
         dy[idx::E_WINDAGE] = windage;
         dy[idx::E_EXTERNAL] = pw.external;
-        dy
     }
 
     /// Energy stored in the plant [J]: kinetic, potential, magnetic, and in the DC links
@@ -348,13 +384,22 @@ impl Model {
 /// products of up to three such values stay normal.
 const FLUSH_TO_ZERO: f64 = 1e-100;
 
+/// Flush the state's tiny values to zero and tell whether every value is finite, in one
+/// branch-free pass that vectorises: the flush is a select (not a conditional store); the
+/// finiteness is the same answer as `is_finite` on each value, from the exponent bits (all
+/// ones for ±∞ and NaN; adding 1 at the exponent's lowest bit then carries into the sign bit)
+/// OR-ed over the vector. Flushing changes no value's finiteness.
 #[inline(always)]
-fn flush_tiny(y: &mut StateVector) {
+fn flush_tiny_all_finite(y: &mut StateVector) -> bool {
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    const EXPONENT_LSB: u64 = 1 << 52;
+    let mut carry = 0u64;
     for v in y.as_mut_slice() {
-        if v.abs() < FLUSH_TO_ZERO {
-            *v = 0.0;
-        }
+        let x = *v;
+        carry |= (x.to_bits() & EXPONENT) + EXPONENT_LSB;
+        *v = if x.abs() < FLUSH_TO_ZERO { 0.0 } else { x };
     }
+    carry & (1 << 63) == 0
 }
 
 /// The running plant: model, state, inverter stages and the step counter.
@@ -778,13 +823,20 @@ impl Plant {
         }
         if switching == [false; 2] {
             let model = &self.model;
-            rk4_step(&mut self.y, t0, self.dt, |t, y| {
-                model.derivative(t, y, &inputs)
+            // The voltage laws at the three node times of the step (a rotating phasor's sin/cos
+            // once per step, rotated to the other two nodes), the times rk4_step_nodes reports.
+            let h = self.dt;
+            let nodes = inputs.frozen_at_nodes(t0, h);
+            rk4_step_nodes(&mut self.y, t0, h, |node, t, y, dy| {
+                model.derivative_into(t, y, &nodes[node], dy)
             });
         } else {
             self.integrate_between_edges(inputs, t0, switching);
         }
-        flush_tiny(&mut self.y);
+        // Checked before the links' switching below, which sets only finite values (a
+        // rectifier current below zero to zero; a shared bus's unused second voltage, whose
+        // rate is zero, to the first).
+        let finite = flush_tiny_all_finite(&mut self.y);
         self.step_index += 1;
         for d in DriveId::ALL {
             let i1 = stator_current(&self.y, d);
@@ -797,7 +849,7 @@ impl Plant {
         {
             self.inverters[DriveId::Derricking.index()].trip(Fault::LimitSwitch);
         }
-        if self.diverged_at.is_none() && !self.y.as_slice().iter().all(|v| v.is_finite()) {
+        if self.diverged_at.is_none() && !finite {
             self.diverged_at = Some(self.step_index);
         }
     }
@@ -968,4 +1020,50 @@ fn take_from_link(y: &mut StateVector, model: &Model, j: usize, e: f64) -> f64 {
         y[idx::U_DC + 1] = after;
     }
     0.5 * c * (u * u - after * after)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The branch-free finiteness test agrees with `is_finite` on every kind of value, in
+    /// every position of the state.
+    #[test]
+    fn all_finite_agrees_with_is_finite() {
+        let values = [
+            0.0,
+            -0.0,
+            1.0,
+            -3.5e300,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -f64::NAN,
+        ];
+        for &v in &values {
+            for i in 0..crate::model::N {
+                let mut y = StateVector::from_element(1.0);
+                y[i] = v;
+                let flushed = if v.abs() < FLUSH_TO_ZERO { 0.0 } else { v };
+                assert_eq!(flush_tiny_all_finite(&mut y), v.is_finite(), "{v} at {i}");
+                assert!(y[i] == flushed || (v.is_nan() && y[i].is_nan()));
+            }
+        }
+    }
+
+    /// Flushing sets exactly the magnitudes below 1e-100 to zero.
+    #[test]
+    fn flush_tiny_zeroes_only_tiny_values() {
+        let mut y = StateVector::from_element(2e-100);
+        y[0] = 9.9e-101;
+        y[1] = -9.9e-101;
+        y[2] = 5e-324;
+        y[3] = -1e-100;
+        assert!(flush_tiny_all_finite(&mut y));
+        assert_eq!(&y.as_slice()[..4], &[0.0, 0.0, 0.0, -1e-100]);
+        assert!(y.as_slice()[4..].iter().all(|&v| v == 2e-100));
+    }
 }
