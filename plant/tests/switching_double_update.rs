@@ -6,7 +6,9 @@
 mod switching_common;
 
 use crane_plant::model::params::InverterModel;
-use crane_plant::model::{stator_current, DriveId, Plant, PlantParams, VoltageReference};
+use crane_plant::model::{
+    phase_currents, stator_current, DriveId, Plant, PlantParams, VoltageReference,
+};
 use switching_common::{apply_vf, ideal, on, params, stiff};
 
 fn double_update(mut p: PlantParams, carrier_hz: f64) -> PlantParams {
@@ -74,38 +76,60 @@ fn double_update_follows_the_average_model_at_every_valley_and_peak() {
 
 /// Duty cycles sent each control period with a 5 kHz carrier: the command in force at the
 /// valley sets the falling edges, the next one (at the peak) the rising edges; on a stiff link
-/// without dead time and with ideal devices each leg's period average is (d + d')/2·U_dc
-/// (measured to 1e-9 relative). A single update would give d·U_dc.
+/// with ideal devices each leg's period average is (d + d')/2·U_dc without dead time (measured
+/// to 1e-9 relative; a single update would give d·U_dc), and (d + d')/2·U_dc −
+/// sign(i_k)·t_d·f_c·U_dc with a 2 µs dead time, within 5 % of the dead-time term (the rising
+/// edge's delay follows the peak's duty cycle, the falling edge's the valley's). Also with a
+/// peak duty cycle of 0.01 in phase a (current into the motor), whose delayed rising edge
+/// spills 1 µs into the next period: taking that spill from the valley's duty cycle fails.
 #[test]
 fn each_command_sets_one_edge_per_leg_alternately_at_valley_and_peak() {
-    let p = double_update(
-        stiff(ideal(params(InverterModel::Switching, 0.0, 50e-6))),
-        5e3,
-    );
-    let mut plant = Plant::new(&p).unwrap();
-    let (even, odd) = ([0.7, 0.4, 0.2], [0.5, 0.6, 0.3]);
-    for n in 0..400u32 {
-        if plant.at_control_boundary() {
-            let d = if plant.period_index().is_multiple_of(2) {
-                even
-            } else {
-                odd
-            };
-            plant.apply_commands([on(VoltageReference::DutyCycles(d)); 2]);
-        }
-        plant.step();
-        if n < 300 || !plant.at_control_boundary() || !plant.period_index().is_multiple_of(2) {
-            continue;
-        }
-        let avg = plant.switching_period(DriveId::Slewing).unwrap();
-        assert_eq!((avg.duty, avg.duty_rise), (even, odd));
-        for k in 0..3 {
-            let want = 0.5 * (even[k] + odd[k]) * avg.dc_link_v;
-            assert!(
-                (avg.leg_v[k] / want - 1.0).abs() < 1e-6,
-                "leg {k}: {} V against {want} V",
-                avg.leg_v[k]
-            );
+    let (td, fc) = (2e-6, 5e3);
+    for (dead_time, even, odd) in [
+        (0.0, [0.7, 0.4, 0.2], [0.5, 0.6, 0.3]),
+        (td, [0.7, 0.4, 0.2], [0.5, 0.6, 0.3]),
+        (td, [0.95, 0.4, 0.2], [0.01, 0.6, 0.3]),
+    ] {
+        let p = double_update(
+            stiff(ideal(params(InverterModel::Switching, dead_time, 50e-6))),
+            fc,
+        );
+        let mut plant = Plant::new(&p).unwrap();
+        for n in 0..400u32 {
+            if plant.at_control_boundary() {
+                let d = if plant.period_index().is_multiple_of(2) {
+                    even
+                } else {
+                    odd
+                };
+                plant.apply_commands([on(VoltageReference::DutyCycles(d)); 2]);
+            }
+            plant.step();
+            let valley = plant.at_control_boundary() && plant.period_index().is_multiple_of(2);
+            if n < 300 || !valley {
+                continue;
+            }
+            let avg = plant.switching_period(DriveId::Slewing).unwrap();
+            assert_eq!((avg.duty, avg.duty_rise), (even, odd));
+            let i = phase_currents(avg.current_a);
+            let u = avg.dc_link_v;
+            for k in 0..3 {
+                let dead = dead_time * fc * u;
+                let want = 0.5 * (even[k] + odd[k]) * u - i[k].signum() * dead;
+                let error = avg.leg_v[k] - want;
+                let tolerance = if dead_time > 0.0 {
+                    0.05 * dead
+                } else {
+                    1e-6 * want
+                };
+                assert!(i[k].abs() > 1.0, "a clear current sign: {}", i[k]);
+                assert!(
+                    error.abs() < tolerance,
+                    "t_d {dead_time}, peak duty {odd:?}, leg {k} (i = {:.2} A): {} V against {want} V",
+                    i[k],
+                    avg.leg_v[k]
+                );
+            }
         }
     }
 }

@@ -173,3 +173,27 @@ fn energy_balance_closes_with_the_switching_model_and_dead_time() {
     assert!(e.input_j > 1e3, "{e:?}");
     assert!(e.conduction_j > 1.0 && e.switching_j > 1.0, "{e:?}");
 }
+
+/// Both switching drives on one shared DC link (`[dc-link] shared`, capacitance 2C, the second
+/// link's state a mirror): the commutation energy of either drive comes out of the one
+/// capacitor, and the balance closes as with two links. Taking it with C instead of 2C fails.
+#[test]
+fn energy_balance_closes_with_switching_drives_on_a_shared_link() {
+    let mut p = params(InverterModel::Switching, 2e-6, 50e-6);
+    p.dc_link.shared = true;
+    let mut plant = Plant::new(&p).unwrap();
+    for _ in 0..4_000 {
+        apply_vf(&mut plant);
+        plant.step();
+    }
+    let e = plant.energy_balance();
+    eprintln!(
+        "shared link, switching V/f 0.2 s: residual_rel {:.2e}, switching {:.3} J",
+        e.residual_rel(),
+        e.switching_j
+    );
+    assert!(e.residual_rel().abs() < 1e-7, "{e:?}");
+    assert!(e.switching_j > 1.0, "{e:?}");
+    let y = plant.state();
+    assert_eq!(y[idx::U_DC], y[idx::U_DC + 1], "the mirror follows");
+}

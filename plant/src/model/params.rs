@@ -287,14 +287,14 @@ impl Default for InverterParams {
             dc_link_voltage_v: 560.0,
             one_period_delay: false,
             overcurrent_trip_a: 120.0,
-            // Magnitudes of a 1200 V, 25 A class IGBT module at 125 °C (no particular part):
-            // docs/model.md §7.6.
-            switch_threshold_v: 0.8,
-            switch_resistance_ohm: 0.04,
+            // Magnitudes of a 1200 V, 25 A class IGBT module hot (125–150 °C; no particular
+            // part): V_CE = 2.25 V and a diode 1.75 V at 25 A; docs/model.md §7.6.
+            switch_threshold_v: 0.75,
+            switch_resistance_ohm: 0.06,
             diode_resistance_ohm: 0.03,
-            turn_on_energy_j: 1.3e-3,
-            turn_off_energy_j: 1.7e-3,
-            recovery_energy_j: 0.9e-3,
+            turn_on_energy_j: 2.2e-3,
+            turn_off_energy_j: 2.2e-3,
+            recovery_energy_j: 1.4e-3,
             switching_energy_voltage_v: 600.0,
             switching_energy_current_a: 25.0,
         }

@@ -676,11 +676,62 @@ mod tests {
             "upper diode"
         );
         // After the dead time: phase a stays on its lower diode, b and c (current out of the
-        // motor) are on the lower switches, which drop V_T0 = 0.8 V against their current.
+        // motor) are on the lower switches, which drop V_T0 = 0.75 V against their current.
         let l = m.legs(28e-6, positive_a);
         assert_eq!(l.high, [0.0; 3]);
-        assert_eq!(l.drop_v, [-1.0, 0.8, 0.8]);
+        assert_eq!(l.drop_v, [-1.0, 0.75, 0.75]);
         assert_eq!(l.diode, [true, false, false]);
-        assert_eq!(l.drop_r, [0.03, 0.04, 0.04]);
+        assert_eq!(l.drop_r, [0.03, 0.06, 0.06]);
+    }
+
+    /// Each rail change books the energy of the device that commutates: onto a diode the
+    /// switch's turn-off E_off, onto a switch its turn-on with the diode's recovery E_on + E_rr,
+    /// for either sign of the phase current, scaled by u_dc/U_ref·|i|/I_ref; nothing at a soft
+    /// transition (the gate of a switch the current does not flow through) or on the first
+    /// sub-interval after a start.
+    #[test]
+    fn commutation_energy_books_turn_off_onto_a_diode_and_turn_on_onto_a_switch() {
+        let p = InverterParams {
+            dead_time_s: 2e-6,
+            turn_on_energy_j: 1e-3,
+            turn_off_energy_j: 10e-3,
+            recovery_energy_j: 100e-3,
+            switching_energy_voltage_v: 500.0,
+            switching_energy_current_a: 10.0,
+            ..Default::default()
+        };
+        let (u, scale) = (500.0, 1.0 / 500.0 / 10.0);
+        // Phase a modulates at duty ½, b and c are clamped high (duty 1: no edges, no energy,
+        // though they carry −i_a/2 each). Phase a's falling edge at 25 µs (dead until 27 µs), the rising edge at 75 µs (dead until 77 µs).
+        // i_a > 0: the upper switch turns off onto the lower diode at 25 µs (E_off); the lower
+        // switch's gating is soft; the upper switch turns on at 77 µs (E_on + E_rr).
+        // i_a < 0: the upper diode conducts until the lower switch turns on at 27 µs
+        // (E_on + E_rr); it turns off onto the upper diode at 75 µs (E_off).
+        let (e_off, e_on) = (10e-3, 1e-3 + 100e-3);
+        for (i_a, expected) in [
+            (10.0, [(26e-6, e_off), (90e-6, e_on)]),
+            (-10.0, [(50e-6, e_on), (75.5e-6, e_off)]),
+        ] {
+            let mut m = SwitchingModulator::new(&p, 50e-6, 2, 1.0);
+            m.begin(0, [0.5, 1.0, 1.0]);
+            let i = [i_a, 0.0];
+            // The first sub-interval after the start books nothing.
+            assert_eq!(m.commutation_energy(&m.legs(1e-6, i), i, u), 0.0);
+            let mut booked = Vec::new();
+            for mid in [26e-6, 50e-6, 75.5e-6, 76e-6, 90e-6] {
+                let e = m.commutation_energy(&m.legs(mid, i), i, u);
+                if e > 0.0 {
+                    booked.push((mid, e / (u * f64::abs(i_a) * scale)));
+                }
+            }
+            assert_eq!(booked.len(), 2, "i_a = {i_a}: {booked:?}");
+            for ((t, e), (t_want, e_want)) in booked.iter().zip(expected) {
+                assert_eq!(*t, t_want, "i_a = {i_a}");
+                assert!(
+                    (e / e_want - 1.0).abs() < 1e-12,
+                    "i_a = {i_a}: {e} J against {e_want} J"
+                );
+            }
+        }
     }
 }
