@@ -13,6 +13,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::EventOpenError;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use iceoryx2::service::port_factory::PortFactory;
+use iceoryx2::service::Service;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -59,18 +60,20 @@ impl Default for ConnectOptions {
 
 type Ipc = ipc::Service;
 
-/// A live connection to one plant instance.
-pub struct PlantConnection {
+/// A live connection to one plant instance. `S` is the iceoryx2 service variant of its ports:
+/// `ipc::Service` (the default; the ports stay on the thread that made them) or
+/// `ipc_threadsafe::Service` ([`PlantConnection::connect_threadsafe`]: the connection is
+/// `Send + Sync`, its ports guarded by mutexes). Both speak to the same plant.
+pub struct PlantConnection<S: Service = Ipc> {
     instance: String,
     info: PlantInfo,
     wait: WaitMode,
-    state: Subscriber<Ipc, PlantState, ()>,
-    state_service:
-        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, PlantState, ()>,
-    state_event: Listener<Ipc>,
-    command: Option<(Publisher<Ipc, ControllerCommand, ()>, Notifier<Ipc>)>,
+    state: Subscriber<S, PlantState, ()>,
+    state_service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, PlantState, ()>,
+    state_event: Listener<S>,
+    command: Option<(Publisher<S, ControllerCommand, ()>, Notifier<S>)>,
     // Declared last: ports are dropped before the node.
-    node: Node<Ipc>,
+    node: Node<S>,
 }
 
 /// The iceoryx2 service name of one of the contract's names.
@@ -141,6 +144,20 @@ impl PlantConnection {
     /// Connect to the plant instance `instance`. A plant that is not (yet) running is waited
     /// for up to `opts.connect_timeout`, so controller and plant can start in either order.
     pub fn connect(instance: &str, opts: &ConnectOptions) -> Result<Self, ConnectError> {
+        Self::connect_as(instance, opts)
+    }
+}
+
+impl PlantConnection<ipc_threadsafe::Service> {
+    /// [`PlantConnection::connect`] with thread-safe ports: the connection may be moved to and
+    /// shared with other threads (the bridge sends commands from Zenoh's receive callback).
+    pub fn connect_threadsafe(instance: &str, opts: &ConnectOptions) -> Result<Self, ConnectError> {
+        Self::connect_as(instance, opts)
+    }
+}
+
+impl<S: Service> PlantConnection<S> {
+    fn connect_as(instance: &str, opts: &ConnectOptions) -> Result<Self, ConnectError> {
         let deadline = Instant::now() + opts.connect_timeout;
         let root = opts.root_path.as_deref();
         let mut probed = false;
@@ -191,7 +208,7 @@ impl PlantConnection {
             what,
             source,
         };
-        let node = isolation::create_node(instance, config)
+        let node = isolation::create_node_of::<S>(instance, config)
             .map_err(|e| transport(CREATING_THE_NODE, boxed(e)))?;
         let open_err = |service: &'static str| {
             let inst = inst.clone();
@@ -485,7 +502,7 @@ impl PlantConnection {
     }
 
     /// The iceoryx2 node (for advanced use).
-    pub fn node(&self) -> &Node<Ipc> {
+    pub fn node(&self) -> &Node<S> {
         &self.node
     }
 }

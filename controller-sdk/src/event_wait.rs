@@ -3,14 +3,13 @@
 //! (Ctrl-C) ends the wait with `InterruptSignal`. Both are handled here, for plant and SDK.
 
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
-use iceoryx2::prelude::ipc;
 use std::time::Duration;
 
 /// Wait for a notification for at most `timeout`. Under 1 µs it does not sleep at all; the
 /// timeout is rounded up to whole µs; a signal is a normal wake-up (the caller re-checks its
 /// stop flag).
-pub fn wait_for_event(
-    listener: &Listener<ipc::Service>,
+pub fn wait_for_event<S: iceoryx2::service::Service>(
+    listener: &Listener<S>,
     timeout: Duration,
 ) -> Result<(), ListenerWaitError> {
     if timeout < Duration::from_micros(1) {

@@ -277,11 +277,19 @@ pub fn create_node(
     instance: &str,
     config: &Config,
 ) -> Result<Node<ipc::Service>, NodeCreationFailure> {
+    create_node_of::<ipc::Service>(instance, config)
+}
+
+/// [`create_node`] for any iceoryx2 service variant (`ipc_threadsafe::Service`).
+pub fn create_node_of<S: iceoryx2::service::Service>(
+    instance: &str,
+    config: &Config,
+) -> Result<Node<S>, NodeCreationFailure> {
     let create = || {
         NodeBuilder::new()
             .config(config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
+            .create::<S>()
     };
     match create() {
         Err(NodeCreationFailure::UnableToGenerateUniqueNodeId) => {

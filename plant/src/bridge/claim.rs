@@ -3,6 +3,11 @@
 //! with a silence timeout, it stops answering); any other controller is refused meanwhile, as
 //! a second local controller is. A local controller already holding the instance refuses
 //! every remote one.
+//!
+//! Commands take the shortest path: Zenoh's receive callback validates each one and, if it is
+//! the holder's, sends it to the plant there ([`CommandPath::forward`]), without a hand-over to
+//! the bridge's loop. Claims are made and ended only by the loop ([`Claims`]); the callback only
+//! sends, and leaves a failed send for the loop to release.
 
 use super::counters::{bump, Counters};
 use crane_controller_sdk::connection::{ConnectOptions, PlantConnection, Role};
@@ -11,8 +16,11 @@ use crane_controller_sdk::remote::keys::{self, refusal};
 use crane_controller_sdk::wire::bytes::{as_bytes, command_from_bytes};
 use crane_controller_sdk::wire::plant_to_controller::plant_flags;
 use crane_controller_sdk::wire::PlantState;
+use iceoryx2::prelude::ipc_threadsafe;
 use std::collections::HashSet;
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use zenoh::query::Query;
 use zenoh::sample::{Sample, SampleKind};
@@ -28,29 +36,97 @@ const PRINTED_REJECTIONS: u64 = 10;
 struct Holder {
     id: String,
     // The instance's command publisher, on the claimant's behalf: dropping it is what tells
-    // the plant that its controller is gone.
-    port: PlantConnection,
+    // the plant that its controller is gone. Thread-safe: Zenoh's callback sends on it.
+    port: PlantConnection<ipc_threadsafe::Service>,
     owed_since: Option<Instant>,
+    // A send to the plant failed (set by the callback): nothing more is sent, the loop
+    // releases the claim.
+    failed: Option<String>,
 }
 
-/// Claims on one instance.
+/// What Zenoh's command callback shares with the bridge's loop.
+pub(super) struct CommandPath {
+    holder: Mutex<Option<Holder>>,
+    attached: AtomicBool,
+    counters: Arc<Counters>,
+}
+
+impl CommandPath {
+    pub fn new(counters: Arc<Counters>) -> Self {
+        Self {
+            holder: Mutex::new(None),
+            attached: AtomicBool::new(false),
+            counters,
+        }
+    }
+
+    /// Whether the bridge is attached to a running plant (commands pass only then).
+    pub fn set_attached(&self, attached: bool) {
+        self.attached.store(attached, Ordering::SeqCst);
+    }
+
+    fn holder(&self) -> MutexGuard<'_, Option<Holder>> {
+        // A panic while holding the lock cannot leave a half-made claim: use it as it is.
+        self.holder.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// A command sample (Zenoh's callback): validated, then passed on only if it is the
+    /// holder's, once.
+    pub fn forward(&self, sample: &Sample) {
+        let counters = &*self.counters;
+        let id = keys::last_chunk(sample.key_expr().as_str());
+        let cmd = match command_from_bytes(&sample.payload().to_bytes()) {
+            Ok(c) => c,
+            Err(e) => {
+                let before = counters.commands_rejected.fetch_add(1, Ordering::Relaxed);
+                if before < PRINTED_REJECTIONS {
+                    eprintln!("bridge: rejected a command from {id}: {e}");
+                }
+                return;
+            }
+        };
+        let attached = self.attached.load(Ordering::SeqCst);
+        let mut slot = self.holder();
+        let Some(h) = slot
+            .as_mut()
+            .filter(|h| h.id == id && h.failed.is_none() && attached)
+        else {
+            bump(&counters.commands_dropped);
+            return;
+        };
+        match h.port.send(&cmd) {
+            Ok(()) => {
+                h.owed_since = None;
+                bump(&counters.commands_forwarded);
+            }
+            Err(e) => {
+                bump(&counters.commands_dropped);
+                h.failed = Some(format!("sending to the plant failed: {e}"));
+            }
+        }
+    }
+}
+
+/// Claims on one instance (the bridge's loop).
 pub(super) struct Claims {
     instance: String,
     silence: Option<Duration>,
     alive: HashSet<String>,
-    holder: Option<Holder>,
-    rejected: u64,
+    path: Arc<CommandPath>,
 }
 
 impl Claims {
-    pub fn new(instance: &str, silence: Option<Duration>) -> Self {
+    pub fn new(instance: &str, silence: Option<Duration>, path: Arc<CommandPath>) -> Self {
         Self {
             instance: instance.to_string(),
             silence,
             alive: HashSet::new(),
-            holder: None,
-            rejected: 0,
+            path,
         }
+    }
+
+    fn holder_id(&self) -> Option<String> {
+        self.path.holder().as_ref().map(|h| h.id.clone())
     }
 
     /// Answer a connect query; returns whether the claim is (now) held by the asker.
@@ -111,13 +187,14 @@ impl Claims {
             ));
         };
         let info = as_bytes(observer.info()).to_vec();
-        match &self.holder {
-            Some(h) if h.id == id => return Ok(info),
+        // Only this loop makes and ends claims: no other can come between this look and the
+        // claim made below.
+        match self.holder_id() {
+            Some(h) if h == id => return Ok(info),
             Some(h) => {
                 return Err(format!(
-                    "{}: remote controller {} (through this bridge)",
+                    "{}: remote controller {h} (through this bridge)",
                     refusal::ALREADY_CONTROLLED,
-                    h.id
                 ))
             }
             None => {}
@@ -134,13 +211,14 @@ impl Claims {
             connect_timeout: Duration::from_secs(1),
             root_path: root.map(Path::to_path_buf),
         };
-        match PlantConnection::connect(inst, &opts) {
+        match PlantConnection::connect_threadsafe(inst, &opts) {
             Ok(port) => {
                 eprintln!("bridge: controller {id} holds instance {inst:?}");
-                self.holder = Some(Holder {
+                *self.path.holder() = Some(Holder {
                     id: id.to_string(),
                     port,
                     owed_since: None,
+                    failed: None,
                 });
                 Ok(info)
             }
@@ -180,7 +258,7 @@ impl Claims {
             }
             SampleKind::Delete => {
                 self.alive.remove(&id);
-                if self.holder.as_ref().is_some_and(|h| h.id == id) {
+                if self.holder_id().is_some_and(|h| h == id) {
                     let reason = format!("controller {id}: its liveliness token disappeared (the process ended, or the link was lost for longer than the Zenoh lease)");
                     self.release(session, &reason, counters);
                 }
@@ -188,58 +266,25 @@ impl Claims {
         }
     }
 
-    /// A command sample: validated, then passed on only if it is the holder's.
-    pub fn forward(
-        &mut self,
-        sample: &Sample,
-        attached: bool,
-        counters: &Counters,
-        session: &Session,
-    ) {
-        let id = keys::last_chunk(sample.key_expr().as_str());
-        let cmd = match command_from_bytes(&sample.payload().to_bytes()) {
-            Ok(c) => c,
-            Err(e) => {
-                bump(&counters.commands_rejected);
-                self.rejected += 1;
-                if self.rejected <= PRINTED_REJECTIONS {
-                    eprintln!("bridge: rejected a command from {id}: {e}");
-                }
-                return;
-            }
-        };
-        let Some(h) = self.holder.as_mut().filter(|h| h.id == id && attached) else {
-            bump(&counters.commands_dropped);
-            return;
-        };
-        match h.port.send(&cmd) {
-            Ok(()) => {
-                h.owed_since = None;
-                bump(&counters.commands_forwarded);
-            }
-            Err(e) => {
-                bump(&counters.commands_dropped);
-                self.release(
-                    session,
-                    &format!("sending to the plant failed: {e}"),
-                    counters,
-                );
-            }
-        }
-    }
-
-    /// A state went out: the holder owes its answer (unless the plant is paused or ending).
+    /// A state is going out: the holder owes its answer (unless the plant is paused or
+    /// ending). Called before the state is put on Zenoh, so that the answer cannot come first.
     pub fn state_forwarded(&mut self, state: &PlantState) {
-        if let Some(h) = &mut self.holder {
+        if let Some(h) = &mut *self.path.holder() {
             if state.plant_flags & (plant_flags::PAUSED | plant_flags::FINAL) == 0 {
                 h.owed_since.get_or_insert_with(Instant::now);
             }
         }
     }
 
-    /// Why the holder must be released for silence, if it must.
-    pub fn silent(&self) -> Option<String> {
-        let (h, limit) = (self.holder.as_ref()?, self.silence?);
+    /// Why the holder must be released, if it must: a send to the plant failed, or (with a
+    /// silence timeout) it owes an answer for too long.
+    pub fn due_release(&self) -> Option<String> {
+        let slot = self.path.holder();
+        let h = slot.as_ref()?;
+        if let Some(reason) = &h.failed {
+            return Some(reason.clone());
+        }
+        let limit = self.silence?;
         let owed = h.owed_since?.elapsed();
         (owed > limit).then(|| {
             format!(
@@ -253,9 +298,10 @@ impl Claims {
 
     /// End the holder's claim: its command port closes, it is told why (if it still listens).
     pub fn release(&mut self, session: &Session, reason: &str, counters: &Counters) {
-        let Some(h) = self.holder.take() else {
+        let Some(h) = self.path.holder().take() else {
             return;
         };
+        // Dropped outside the lock: the callback is never held up by the port's teardown.
         drop(h.port);
         bump(&counters.releases);
         eprintln!("bridge: released controller {}: {reason}", h.id);

@@ -4,6 +4,13 @@
 //! remote controller holds its claim, the instance's one command publisher on its behalf. The
 //! local path pays nothing for it.
 //!
+//! Latency: the loop sleeps on the plant's state event (a plant run with `--wait event`
+//! notifies every state) and puts each state on Zenoh as soon as it wakes; commands are sent to
+//! the plant from Zenoh's receive callback ([`claim::CommandPath`]). Nothing spins, so on a
+//! small machine the cores stay free for the plant, the Zenoh threads and the controller. A
+//! plant that busy-polls (`--wait spin`) notifies nothing: then the loop polls, yielding while
+//! states flow, sleeping 200 µs when idle.
+//!
 //! Safety: a command reaches the plant only once, only from the claimant, only when its bytes
 //! are a valid command. When the claimant's liveliness token goes (the process died, the link
 //! failed past the Zenoh lease) or, with `silence_timeout`, it stops answering, the bridge
@@ -16,10 +23,10 @@ mod counters;
 
 pub use counters::{Counters, CountersReport};
 
-use claim::Claims;
+use claim::{Claims, CommandPath};
 use counters::bump;
-use crane_controller_sdk::connection::{ConnectOptions, PlantConnection, Role};
-use crane_controller_sdk::error::ConnectError;
+use crane_controller_sdk::connection::{ConnectOptions, PlantConnection, Role, WaitMode};
+use crane_controller_sdk::error::{ConnectError, ReceiveError};
 use crane_controller_sdk::remote::config::{session_config, SessionRole, ZenohConfigError};
 use crane_controller_sdk::remote::keys;
 use crane_controller_sdk::wire::bytes::as_bytes;
@@ -29,7 +36,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use zenoh::handlers::{FifoChannel, FifoChannelHandler};
+use zenoh::handlers::FifoChannelHandler;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::query::{Query, Queryable};
@@ -89,7 +96,8 @@ struct Attached {
 /// The Zenoh side: declared once for the whole run.
 struct Zenoh {
     states: Publisher<'static>,
-    commands: Subscriber<FifoChannelHandler<Sample>>,
+    // Its callback forwards the commands (CommandPath::forward); dropping it undeclares it.
+    _commands: Subscriber<()>,
     connects: Queryable<FifoChannelHandler<Query>>,
     infos: Queryable<FifoChannelHandler<Query>>,
     tokens: Subscriber<FifoChannelHandler<Sample>>,
@@ -99,8 +107,13 @@ struct Zenoh {
 /// How often the plant's liveness is looked at.
 const PLANT_CHECK: Duration = Duration::from_millis(100);
 
-/// After this long without traffic the loop sleeps between polls instead of spinning.
+/// After this long without traffic the loop sleeps between polls instead of spinning (plants
+/// that busy-poll, which notify no state event).
 const BUSY_WINDOW: Duration = Duration::from_millis(5);
+
+/// The longest sleep on the plant's state event: queries, liveliness tokens and the stop flag
+/// are looked at least this often.
+const EVENT_WAIT: Duration = Duration::from_millis(1);
 
 fn zenoh_err(what: &'static str) -> impl FnOnce(zenoh::Error) -> BridgeError {
     move |source| BridgeError::Zenoh { what, source }
@@ -125,6 +138,8 @@ pub fn run(
     let session = zenoh::open(config)
         .wait()
         .map_err(zenoh_err("opening the session"))?;
+    let counters = Arc::new(Counters::default());
+    let path = Arc::new(CommandPath::new(counters.clone()));
     let z = Zenoh {
         states: session
             .declare_publisher(keys::state(inst))
@@ -133,11 +148,14 @@ pub fn run(
             .express(true)
             .wait()
             .map_err(zenoh_err("declaring the state publisher"))?,
-        commands: session
-            .declare_subscriber(keys::commands(inst))
-            .with(FifoChannel::new(1024))
-            .wait()
-            .map_err(zenoh_err("subscribing to commands"))?,
+        _commands: {
+            let path = path.clone();
+            session
+                .declare_subscriber(keys::commands(inst))
+                .callback(move |sample| path.forward(&sample))
+                .wait()
+                .map_err(zenoh_err("subscribing to commands"))?
+        },
         connects: session
             .declare_queryable(keys::connect(inst))
             .wait()
@@ -160,7 +178,6 @@ pub fn run(
         .declare_token(keys::bridge_token(inst))
         .wait()
         .map_err(zenoh_err("declaring the bridge token"))?;
-    let counters = Arc::new(Counters::default());
     let control_queries = z
         .session
         .declare_queryable(keys::control(inst))
@@ -182,7 +199,8 @@ pub fn run(
     let mut bridge = Bridge {
         opts,
         z,
-        claims: Claims::new(inst, opts.silence_timeout),
+        claims: Claims::new(inst, opts.silence_timeout, path.clone()),
+        path,
         counters: counters.clone(),
         plant: None,
         busy_until: Instant::now(),
@@ -201,6 +219,7 @@ struct Bridge<'a> {
     opts: &'a BridgeOptions,
     z: Zenoh,
     claims: Claims,
+    path: Arc<CommandPath>,
     counters: Arc<Counters>,
     plant: Option<Attached>,
     busy_until: Instant,
@@ -217,14 +236,21 @@ impl Bridge<'_> {
                 self.attach()?;
                 served |= self.plant.is_some();
             }
-            let mut active = self.forward_state();
-            active |= self.forward_commands();
+            // Sleeps on the state event (for at most EVENT_WAIT) if the plant notifies.
+            let active = self.forward_state();
             self.answer_queries();
             self.watch_tokens();
             self.check_plant();
-            if let Some(reason) = self.claims.silent() {
+            if let Some(reason) = self.claims.due_release() {
                 self.claims
                     .release(&self.z.session, &reason, &self.counters);
+            }
+            let notified = self
+                .plant
+                .as_ref()
+                .is_some_and(|p| p.observer.wait_mode() == WaitMode::Event);
+            if notified {
+                continue;
             }
             let now = Instant::now();
             if active {
@@ -258,11 +284,11 @@ impl Bridge<'_> {
                     last_state: None,
                     checked_at: Instant::now(),
                 });
+                self.path.set_attached(true);
                 Ok(())
             }
             Err(ConnectError::PlantNotRunning { .. } | ConnectError::NoPlantInfo { .. }) => {
                 // Not (yet) there: keep the Zenoh side answering.
-                self.forward_commands();
                 self.answer_queries();
                 self.watch_tokens();
                 Ok(())
@@ -272,6 +298,7 @@ impl Bridge<'_> {
     }
 
     fn detach(&mut self, why: &str) {
+        self.path.set_attached(false);
         if self.plant.take().is_some() {
             eprintln!("bridge: {why}; waiting for the plant to come back");
         }
@@ -279,12 +306,21 @@ impl Bridge<'_> {
             .release(&self.z.session, RELEASE_PLANT_GONE, &self.counters);
     }
 
-    /// Put the newest state on Zenoh. Returns whether there was one.
+    /// Put the newest state on Zenoh; a plant that notifies its states is waited for (at most
+    /// [`EVENT_WAIT`]). Returns whether there was one.
     fn forward_state(&mut self) -> bool {
         let Some(p) = &mut self.plant else {
             return false;
         };
-        let state = match p.observer.try_receive() {
+        let received = match p.observer.wait_mode() {
+            WaitMode::Event => match p.observer.receive(EVENT_WAIT) {
+                Ok(s) => Ok(Some(s)),
+                Err(ReceiveError::PlantGone { .. }) => Ok(None),
+                Err(e) => Err(e),
+            },
+            WaitMode::Spin => p.observer.try_receive(),
+        };
+        let state = match received {
             Ok(Some(s)) => s,
             Ok(None) => return false,
             Err(e) => {
@@ -292,30 +328,16 @@ impl Bridge<'_> {
                 return false;
             }
         };
-        if self.z.states.put(as_bytes(&state).to_vec()).wait().is_ok() {
+        // Owed before it goes out: the answer cannot overtake the bookkeeping.
+        self.claims.state_forwarded(&state);
+        if self.z.states.put(as_bytes(&state)).wait().is_ok() {
             bump(&self.counters.states_forwarded);
         }
         p.last_state = Some(state);
-        self.claims.state_forwarded(&state);
         if state.plant_flags & plant_flags::FINAL != 0 {
             self.detach("the plant ended its run");
         }
         true
-    }
-
-    /// Pass the claimant's valid commands to the plant. Returns whether any came.
-    fn forward_commands(&mut self) -> bool {
-        let mut any = false;
-        while let Ok(Some(sample)) = self.z.commands.try_recv() {
-            any = true;
-            self.claims.forward(
-                &sample,
-                self.plant.is_some(),
-                &self.counters,
-                &self.z.session,
-            );
-        }
-        any
     }
 
     fn answer_queries(&mut self) {

@@ -67,7 +67,12 @@ pub(super) fn through_bridge(count: u64, wait: &str) -> anyhow::Result<Value> {
     let text = std::fs::read_to_string(&report)?;
     let _ = std::fs::remove_file(&report);
     let r: Value = serde_json::from_str(&text)?;
-    Ok(r["round_trip_ns"].clone())
+    let mut v = r["round_trip_ns"].clone();
+    // Split at the remote controller's send stamp: out (plant → bridge → controller) and back.
+    v["phases"] = r["round_trip_phases"].clone();
+    v["plant_cpu_s"] = r["cpu_s"].clone();
+    v["plant_wall_s"] = r["wall_s"].clone();
+    Ok(v)
 }
 
 /// Ping here (a peer listening on loopback), pong in a child process (a client).
