@@ -463,6 +463,22 @@ impl<S: Service> PlantConnection<S> {
         }
     }
 
+    /// Sleep until the plant notifies a state or `timeout` passes (at most 10 ms per call); a
+    /// plant that busy-polls notifies nothing, so then it returns at once. Says nothing about
+    /// whether a state came: [`Self::try_receive`] tells (a state may also be waiting already).
+    /// With thread-safe ports another thread may receive meanwhile.
+    pub fn wait_for_state(&self, timeout: Duration) -> Result<(), ReceiveError> {
+        if self.wait == WaitMode::Spin {
+            return Ok(());
+        }
+        crate::event_wait::wait_for_event(&self.state_event, timeout.min(Duration::from_millis(10)))
+            .map_err(|e| ReceiveError::Transport {
+                instance: self.instance.clone(),
+                what: "waiting on the state event",
+                source: boxed(e),
+            })
+    }
+
     /// Send a command (and notify the plant's command event). Observers cannot send.
     pub fn send(&self, cmd: &ControllerCommand) -> Result<(), SendError> {
         let Some((publisher, notifier)) = &self.command else {

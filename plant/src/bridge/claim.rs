@@ -6,7 +6,7 @@
 //!
 //! Commands take the shortest path: Zenoh's receive callback validates each one and, if it is
 //! the holder's, sends it to the plant there ([`CommandPath::forward`]), without a hand-over to
-//! the bridge's loop. Claims are made and ended only by the loop ([`Claims`]); the callback only
+//! the bridge's loop (and then forwards the state that answers it, `super::state`). Claims are made and ended only by the loop ([`Claims`]); the callback only
 //! sends, and leaves a failed send for the loop to release.
 
 use super::counters::{bump, Counters};
@@ -15,11 +15,12 @@ use crane_controller_sdk::error::ConnectError;
 use crane_controller_sdk::remote::keys::{self, refusal};
 use crane_controller_sdk::wire::bytes::{as_bytes, command_from_bytes};
 use crane_controller_sdk::wire::plant_to_controller::plant_flags;
-use crane_controller_sdk::wire::PlantState;
+use crane_controller_sdk::wire::{PlantInfo, PlantState};
 use iceoryx2::prelude::ipc_threadsafe;
 use std::collections::HashSet;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
+use crane_controller_sdk::clock::monotonic_ns;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use zenoh::query::Query;
@@ -49,6 +50,8 @@ pub(super) struct CommandPath {
     holder: Mutex<Option<Holder>>,
     attached: AtomicBool,
     counters: Arc<Counters>,
+    // When the last command went to the plant (monotonic ns; 0: never).
+    last_sent_ns: AtomicU64,
 }
 
 impl CommandPath {
@@ -57,7 +60,14 @@ impl CommandPath {
             holder: Mutex::new(None),
             attached: AtomicBool::new(false),
             counters,
+            last_sent_ns: AtomicU64::new(0),
         }
+    }
+
+    /// Whether a command went to the plant within the last `window_ns`.
+    pub fn sent_within(&self, window_ns: u64) -> bool {
+        let last = self.last_sent_ns.load(Ordering::Relaxed);
+        last != 0 && monotonic_ns().saturating_sub(last) < window_ns
     }
 
     /// Whether the bridge is attached to a running plant (commands pass only then).
@@ -71,8 +81,8 @@ impl CommandPath {
     }
 
     /// A command sample (Zenoh's callback): validated, then passed on only if it is the
-    /// holder's, once.
-    pub fn forward(&self, sample: &Sample) {
+    /// holder's, once. Returns whether it went to the plant.
+    pub fn forward(&self, sample: &Sample) -> bool {
         let counters = &*self.counters;
         let id = keys::last_chunk(sample.key_expr().as_str());
         let cmd = match command_from_bytes(&sample.payload().to_bytes()) {
@@ -82,7 +92,7 @@ impl CommandPath {
                 if before < PRINTED_REJECTIONS {
                     eprintln!("bridge: rejected a command from {id}: {e}");
                 }
-                return;
+                return false;
             }
         };
         let attached = self.attached.load(Ordering::SeqCst);
@@ -92,16 +102,29 @@ impl CommandPath {
             .filter(|h| h.id == id && h.failed.is_none() && attached)
         else {
             bump(&counters.commands_dropped);
-            return;
+            return false;
         };
         match h.port.send(&cmd) {
             Ok(()) => {
                 h.owed_since = None;
                 bump(&counters.commands_forwarded);
+                self.last_sent_ns.store(monotonic_ns(), Ordering::Relaxed);
+                true
             }
             Err(e) => {
                 bump(&counters.commands_dropped);
                 h.failed = Some(format!("sending to the plant failed: {e}"));
+                false
+            }
+        }
+    }
+
+    /// A state is going out: the holder owes its answer (unless the plant is paused or
+    /// ending). Called before the state is put on Zenoh, so that the answer cannot come first.
+    pub fn state_forwarded(&self, state: &PlantState) {
+        if let Some(h) = &mut *self.holder() {
+            if state.plant_flags & (plant_flags::PAUSED | plant_flags::FINAL) == 0 {
+                h.owed_since.get_or_insert_with(Instant::now);
             }
         }
     }
@@ -133,7 +156,7 @@ impl Claims {
     pub fn on_connect(
         &mut self,
         q: &Query,
-        observer: Option<&PlantConnection>,
+        plant: Option<&PlantInfo>,
         root: Option<&Path>,
         session: &Session,
         counters: &Counters,
@@ -143,7 +166,7 @@ impl Claims {
             .payload()
             .map(|p| String::from_utf8_lossy(&p.to_bytes()).into_owned())
             .unwrap_or_default();
-        let answer = self.decide(&id, observer, root, session);
+        let answer = self.decide(&id, plant, root, session);
         let sent = match &answer {
             Ok(info) => q.reply(keys::connect(&inst), info.clone()).wait(),
             Err(text) => q.reply_err(text.clone()).wait(),
@@ -169,7 +192,7 @@ impl Claims {
     fn decide(
         &mut self,
         id: &str,
-        observer: Option<&PlantConnection>,
+        plant: Option<&PlantInfo>,
         root: Option<&Path>,
         session: &Session,
     ) -> Result<Vec<u8>, String> {
@@ -180,13 +203,13 @@ impl Claims {
                 refusal::INVALID
             ));
         }
-        let Some(observer) = observer else {
+        let Some(plant) = plant else {
             return Err(format!(
                 "{}: no plant runs on instance {inst:?} (the bridge waits for it)",
                 refusal::PLANT_NOT_RUNNING
             ));
         };
-        let info = as_bytes(observer.info()).to_vec();
+        let info = as_bytes(plant).to_vec();
         // Only this loop makes and ends claims: no other can come between this look and the
         // claim made below.
         match self.holder_id() {
@@ -262,16 +285,6 @@ impl Claims {
                     let reason = format!("controller {id}: its liveliness token disappeared (the process ended, or the link was lost for longer than the Zenoh lease)");
                     self.release(session, &reason, counters);
                 }
-            }
-        }
-    }
-
-    /// A state is going out: the holder owes its answer (unless the plant is paused or
-    /// ending). Called before the state is put on Zenoh, so that the answer cannot come first.
-    pub fn state_forwarded(&mut self, state: &PlantState) {
-        if let Some(h) = &mut *self.path.holder() {
-            if state.plant_flags & (plant_flags::PAUSED | plant_flags::FINAL) == 0 {
-                h.owed_since.get_or_insert_with(Instant::now);
             }
         }
     }

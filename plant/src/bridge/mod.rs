@@ -4,12 +4,13 @@
 //! remote controller holds its claim, the instance's one command publisher on its behalf. The
 //! local path pays nothing for it.
 //!
-//! Latency: the loop sleeps on the plant's state event (a plant run with `--wait event`
-//! notifies every state) and puts each state on Zenoh as soon as it wakes; commands are sent to
-//! the plant from Zenoh's receive callback ([`claim::CommandPath`]). Nothing spins, so on a
-//! small machine the cores stay free for the plant, the Zenoh threads and the controller. A
-//! plant that busy-polls (`--wait spin`) notifies nothing: then the loop polls, yielding while
-//! states flow, sleeping 200 µs when idle.
+//! Latency: a command is sent to the plant from Zenoh's receive callback, which then puts the
+//! lockstep plant's answering state on Zenoh itself (`claim`, `state`): the round trip through
+//! the bridge has no hand-over between its threads and no wake-up of its own, and nothing of the
+//! bridge spins between round trips (on a small machine the cores stay free for the plant, the
+//! Zenoh threads and the controller). The loop forwards the other states, sleeping on the
+//! plant's state event, and does the rest: claims, queries, liveliness, the plant's comings and
+//! goings.
 //!
 //! Safety: a command reaches the plant only once, only from the claimant, only when its bytes
 //! are a valid command. When the claimant's liveliness token goes (the process died, the link
@@ -20,24 +21,24 @@
 mod claim;
 mod control;
 mod counters;
+mod state;
 
 pub use counters::{Counters, CountersReport};
 
 use claim::{Claims, CommandPath};
+use state::{Observer, StatePath, IDLE_POLL};
 use counters::bump;
 use crane_controller_sdk::connection::{ConnectOptions, PlantConnection, Role, WaitMode};
-use crane_controller_sdk::error::{ConnectError, ReceiveError};
+use crane_controller_sdk::error::ConnectError;
 use crane_controller_sdk::remote::config::{session_config, SessionRole, ZenohConfigError};
 use crane_controller_sdk::remote::keys;
 use crane_controller_sdk::wire::bytes::as_bytes;
-use crane_controller_sdk::wire::plant_to_controller::plant_flags;
-use crane_controller_sdk::wire::PlantState;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use zenoh::handlers::FifoChannelHandler;
-use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::pubsub::Subscriber;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::query::{Query, Queryable};
 use zenoh::sample::Sample;
@@ -88,15 +89,14 @@ pub(crate) const RELEASE_PLANT_GONE: &str = "the plant went away";
 
 /// The plant side of the bridge while a plant runs.
 struct Attached {
-    observer: PlantConnection,
-    last_state: Option<PlantState>,
+    observer: Arc<Observer>,
     checked_at: Instant,
 }
 
 /// The Zenoh side: declared once for the whole run.
 struct Zenoh {
-    states: Publisher<'static>,
-    // Its callback forwards the commands (CommandPath::forward); dropping it undeclares it.
+    // Its callback forwards the commands (CommandPath::forward) and the states answering them
+    // (StatePath::after_command); dropping it undeclares it.
     _commands: Subscriber<()>,
     connects: Queryable<FifoChannelHandler<Query>>,
     infos: Queryable<FifoChannelHandler<Query>>,
@@ -107,13 +107,13 @@ struct Zenoh {
 /// How often the plant's liveness is looked at.
 const PLANT_CHECK: Duration = Duration::from_millis(100);
 
-/// After this long without traffic the loop sleeps between polls instead of spinning (plants
-/// that busy-poll, which notify no state event).
-const BUSY_WINDOW: Duration = Duration::from_millis(5);
-
-/// The longest sleep on the plant's state event: queries, liveliness tokens and the stop flag
-/// are looked at least this often.
+/// The longest sleep of the loop (on the plant's state event, or while the callback forwards
+/// the states): queries, liveliness tokens and the stop flag are looked at least this often.
 const EVENT_WAIT: Duration = Duration::from_millis(1);
+
+/// While commands went to the plant within this long and the callback caught the states
+/// answering them, the loop leaves the states to the callback: it does not wake for each.
+const CALLBACK_FORWARDS_NS: u64 = 2_000_000;
 
 fn zenoh_err(what: &'static str) -> impl FnOnce(zenoh::Error) -> BridgeError {
     move |source| BridgeError::Zenoh { what, source }
@@ -140,19 +140,26 @@ pub fn run(
         .map_err(zenoh_err("opening the session"))?;
     let counters = Arc::new(Counters::default());
     let path = Arc::new(CommandPath::new(counters.clone()));
-    let z = Zenoh {
-        states: session
+    let states = Arc::new(StatePath::new(
+        session
             .declare_publisher(keys::state(inst))
             .congestion_control(CongestionControl::Block)
             .priority(Priority::RealTime)
             .express(true)
             .wait()
             .map_err(zenoh_err("declaring the state publisher"))?,
+        counters.clone(),
+    ));
+    let z = Zenoh {
         _commands: {
-            let path = path.clone();
+            let (path, states) = (path.clone(), states.clone());
             session
                 .declare_subscriber(keys::commands(inst))
-                .callback(move |sample| path.forward(&sample))
+                .callback(move |sample| {
+                    if path.forward(&sample) {
+                        states.after_command(&path);
+                    }
+                })
                 .wait()
                 .map_err(zenoh_err("subscribing to commands"))?
         },
@@ -201,9 +208,9 @@ pub fn run(
         z,
         claims: Claims::new(inst, opts.silence_timeout, path.clone()),
         path,
+        states,
         counters: counters.clone(),
         plant: None,
-        busy_until: Instant::now(),
     };
     let result = bridge.run(&stop);
     bridge
@@ -220,9 +227,9 @@ struct Bridge<'a> {
     z: Zenoh,
     claims: Claims,
     path: Arc<CommandPath>,
+    states: Arc<StatePath>,
     counters: Arc<Counters>,
     plant: Option<Attached>,
-    busy_until: Instant,
 }
 
 impl Bridge<'_> {
@@ -236,30 +243,14 @@ impl Bridge<'_> {
                 self.attach()?;
                 served |= self.plant.is_some();
             }
-            // Sleeps on the state event (for at most EVENT_WAIT) if the plant notifies.
-            let active = self.forward_state();
+            // Sleeps (for at most EVENT_WAIT) unless a state came.
+            self.forward_state();
             self.answer_queries();
             self.watch_tokens();
             self.check_plant();
             if let Some(reason) = self.claims.due_release() {
                 self.claims
                     .release(&self.z.session, &reason, &self.counters);
-            }
-            let notified = self
-                .plant
-                .as_ref()
-                .is_some_and(|p| p.observer.wait_mode() == WaitMode::Event);
-            if notified {
-                continue;
-            }
-            let now = Instant::now();
-            if active {
-                self.busy_until = now + BUSY_WINDOW;
-            }
-            if now < self.busy_until {
-                std::thread::yield_now();
-            } else {
-                std::thread::sleep(Duration::from_micros(200));
             }
         }
         Ok(())
@@ -272,16 +263,16 @@ impl Bridge<'_> {
             connect_timeout: Duration::from_millis(300),
             root_path: self.opts.root_path.clone(),
         };
-        match PlantConnection::connect(&self.opts.instance, &opts) {
+        match PlantConnection::connect_threadsafe(&self.opts.instance, &opts) {
             Ok(observer) => {
                 bump(&self.counters.plant_attaches);
                 eprintln!(
                     "bridge: attached to the plant of instance {:?}",
                     self.opts.instance
                 );
-                self.plant = Some(Attached {
+                self.states.attach(observer);
+                self.plant = self.states.observer().map(|observer| Attached {
                     observer,
-                    last_state: None,
                     checked_at: Instant::now(),
                 });
                 self.path.set_attached(true);
@@ -299,6 +290,7 @@ impl Bridge<'_> {
 
     fn detach(&mut self, why: &str) {
         self.path.set_attached(false);
+        self.states.detach();
         if self.plant.take().is_some() {
             eprintln!("bridge: {why}; waiting for the plant to come back");
         }
@@ -306,38 +298,35 @@ impl Bridge<'_> {
             .release(&self.z.session, RELEASE_PLANT_GONE, &self.counters);
     }
 
-    /// Put the newest state on Zenoh; a plant that notifies its states is waited for (at most
-    /// [`EVENT_WAIT`]). Returns whether there was one.
-    fn forward_state(&mut self) -> bool {
-        let Some(p) = &mut self.plant else {
-            return false;
+    /// Forward the states the callback does not: wait for one (on the state event, or by
+    /// polling a plant that notifies none) and put it on Zenoh; while the callback forwards the
+    /// states, only look after sleeping. Sleeps at most about [`EVENT_WAIT`].
+    fn forward_state(&mut self) {
+        let Some(p) = &self.plant else {
+            std::thread::sleep(IDLE_POLL);
+            return;
         };
-        let received = match p.observer.wait_mode() {
-            WaitMode::Event => match p.observer.receive(EVENT_WAIT) {
-                Ok(s) => Ok(Some(s)),
-                Err(ReceiveError::PlantGone { .. }) => Ok(None),
-                Err(e) => Err(e),
-            },
-            WaitMode::Spin => p.observer.try_receive(),
+        let observer = p.observer.clone();
+        let waited = if self.path.sent_within(CALLBACK_FORWARDS_NS)
+            && self.states.callback_forwards()
+        {
+            std::thread::sleep(EVENT_WAIT);
+            Ok(())
+        } else if observer.wait_mode() == WaitMode::Event {
+            observer.wait_for_state(EVENT_WAIT)
+        } else {
+            std::thread::sleep(IDLE_POLL);
+            Ok(())
         };
-        let state = match received {
-            Ok(Some(s)) => s,
-            Ok(None) => return false,
-            Err(e) => {
-                self.detach(&format!("receiving states failed: {e}"));
-                return false;
+        let sent = waited.and_then(|()| self.states.forward_newest(&observer, &self.path));
+        match sent {
+            Ok(_) => {
+                if self.states.take_ended() {
+                    self.detach("the plant ended its run");
+                }
             }
-        };
-        // Owed before it goes out: the answer cannot overtake the bookkeeping.
-        self.claims.state_forwarded(&state);
-        if self.z.states.put(as_bytes(&state)).wait().is_ok() {
-            bump(&self.counters.states_forwarded);
+            Err(e) => self.detach(&format!("receiving states failed: {e}")),
         }
-        p.last_state = Some(state);
-        if state.plant_flags & plant_flags::FINAL != 0 {
-            self.detach("the plant ended its run");
-        }
-        true
     }
 
     fn answer_queries(&mut self) {
@@ -359,18 +348,14 @@ impl Bridge<'_> {
         while let Ok(Some(q)) = self.z.connects.try_recv() {
             let accepted = self.claims.on_connect(
                 &q,
-                self.plant.as_ref().map(|p| &p.observer),
+                info.as_ref(),
                 self.opts.root_path.as_deref(),
                 &self.z.session,
                 &self.counters,
             );
             // The claimant subscribed before asking: it gets the state the plant waits on.
-            if let (true, Some(p)) = (accepted, &self.plant) {
-                if let Some(s) = &p.last_state {
-                    if self.z.states.put(as_bytes(s).to_vec()).wait().is_ok() {
-                        bump(&self.counters.states_forwarded);
-                    }
-                }
+            if accepted && self.plant.is_some() {
+                self.states.repeat_last();
             }
         }
     }

@@ -1,0 +1,162 @@
+//! States of the attached plant onto Zenoh, by one of two threads, whichever has it first:
+//!
+//! - Zenoh's receive callback, right after it sent a command to a lockstep plant
+//!   ([`StatePath::after_command`]): the state answering the command follows within the plant's
+//!   wake-up and step, so the callback polls for it (yielding, for at most
+//!   [`SPIN_AFTER_COMMAND`]) and puts it out itself. The round trip then has no hand-over
+//!   between threads of the bridge and no wake-up of its own.
+//! - The bridge's loop, for every other state (the first one, a real-time plant's, paused and
+//!   final states, a state the callback gave up on): it sleeps on the plant's state event (a
+//!   plant run with `--wait event` notifies each state) or polls every [`IDLE_POLL`] (a plant
+//!   that busy-polls notifies nothing).
+//!
+//! Each state is received once (the thread-safe observer hands it to one of them) and put out
+//! under one lock, so states leave in order.
+
+use super::claim::CommandPath;
+use super::counters::{bump, Counters};
+use crane_controller_sdk::connection::PlantConnection;
+use crane_controller_sdk::error::ReceiveError;
+use crane_controller_sdk::wire::bytes::as_bytes;
+use crane_controller_sdk::wire::plant_to_controller::plant_flags;
+use crane_controller_sdk::wire::{clock_mode, PlantState};
+use iceoryx2::prelude::ipc_threadsafe;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+use zenoh::pubsub::Publisher;
+use zenoh::Wait;
+
+/// How long the callback polls for the state answering a command (the plant's wake-up and
+/// step); then the loop takes over.
+pub(super) const SPIN_AFTER_COMMAND: Duration = Duration::from_micros(300);
+
+/// The loop's polling period for a plant that notifies no state event.
+pub(super) const IDLE_POLL: Duration = Duration::from_micros(200);
+
+/// The observer of the attached plant, thread-safe: the loop and the callback both receive.
+pub(super) type Observer = PlantConnection<ipc_threadsafe::Service>;
+
+struct Out {
+    publisher: Publisher<'static>,
+    last: Option<PlantState>,
+    ended: bool,
+}
+
+/// The state side shared by the loop and the command callback.
+pub(super) struct StatePath {
+    observer: Mutex<Option<Arc<Observer>>>,
+    out: Mutex<Out>,
+    counters: Arc<Counters>,
+    // Whether the callback caught the state answering its last command.
+    caught: AtomicBool,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // Nothing here is left half-done by a panic: use the value as it is.
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+impl StatePath {
+    pub fn new(publisher: Publisher<'static>, counters: Arc<Counters>) -> Self {
+        Self {
+            observer: Mutex::new(None),
+            out: Mutex::new(Out {
+                publisher,
+                last: None,
+                ended: false,
+            }),
+            counters,
+            caught: AtomicBool::new(false),
+        }
+    }
+
+    /// Whether the callback caught the state answering its last command (then the loop need
+    /// not wake for each state while commands flow).
+    pub fn callback_forwards(&self) -> bool {
+        self.caught.load(Ordering::Relaxed)
+    }
+
+    /// The observer of the attached plant, if any.
+    pub fn observer(&self) -> Option<Arc<Observer>> {
+        lock(&self.observer).clone()
+    }
+
+    /// A plant was attached.
+    pub fn attach(&self, observer: Observer) {
+        {
+            let mut out = lock(&self.out);
+            out.last = None;
+            out.ended = false;
+        }
+        *lock(&self.observer) = Some(Arc::new(observer));
+    }
+
+    /// The plant went away; returns whether one was attached. The callback may still hold the
+    /// observer for one poll: it goes with the last reference.
+    pub fn detach(&self) -> bool {
+        lock(&self.observer).take().is_some()
+    }
+
+    /// Whether the plant's final state went out since the last call.
+    pub fn take_ended(&self) -> bool {
+        std::mem::take(&mut lock(&self.out).ended)
+    }
+
+    /// Receive the newest state, if one came, and put it on Zenoh. Returns whether one went.
+    pub fn forward_newest(
+        &self,
+        observer: &Observer,
+        commands: &CommandPath,
+    ) -> Result<bool, ReceiveError> {
+        let mut out = lock(&self.out);
+        let Some(state) = observer.try_receive()? else {
+            return Ok(false);
+        };
+        // Owed before it goes out: the answer cannot overtake the bookkeeping.
+        commands.state_forwarded(&state);
+        if out.publisher.put(as_bytes(&state)).wait().is_ok() {
+            bump(&self.counters.states_forwarded);
+        }
+        out.last = Some(state);
+        if state.plant_flags & plant_flags::FINAL != 0 {
+            out.ended = true;
+        }
+        Ok(true)
+    }
+
+    /// Put the latest state out again (for a new claimant, which subscribed before asking).
+    pub fn repeat_last(&self) {
+        let out = lock(&self.out);
+        if let Some(s) = &out.last {
+            if out.publisher.put(as_bytes(s)).wait().is_ok() {
+                bump(&self.counters.states_forwarded);
+            }
+        }
+    }
+
+    /// The callback, after it sent a command: a lockstep plant answers with its next state at
+    /// once, which is polled for and put out here. A failure is left to the loop (it sees it
+    /// on its next receive and detaches).
+    pub fn after_command(&self, commands: &CommandPath) {
+        let Some(observer) = self.observer() else {
+            return;
+        };
+        if observer.info().clock_mode != clock_mode::LOCKSTEP {
+            return;
+        }
+        let since = Instant::now();
+        let caught = loop {
+            match self.forward_newest(&observer, commands) {
+                Ok(true) => break true,
+                Err(_) => break false,
+                Ok(false) => {}
+            }
+            if since.elapsed() >= SPIN_AFTER_COMMAND {
+                break false;
+            }
+            std::thread::yield_now();
+        };
+        self.caught.store(caught, Ordering::Relaxed);
+    }
+}
