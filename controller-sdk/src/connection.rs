@@ -69,7 +69,8 @@ pub struct PlantConnection<S: Service = Ipc> {
     info: PlantInfo,
     wait: WaitMode,
     state: Subscriber<S, PlantState, ()>,
-    state_service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, PlantState, ()>,
+    state_service:
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, PlantState, ()>,
     state_event: Listener<S>,
     command: Option<(Publisher<S, ControllerCommand, ()>, Notifier<S>)>,
     // Declared last: ports are dropped before the node.

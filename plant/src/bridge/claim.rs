@@ -10,6 +10,7 @@
 //! sends, and leaves a failed send for the loop to release.
 
 use super::counters::{bump, Counters};
+use crane_controller_sdk::clock::monotonic_ns;
 use crane_controller_sdk::connection::{ConnectOptions, PlantConnection, Role};
 use crane_controller_sdk::error::ConnectError;
 use crane_controller_sdk::remote::keys::{self, refusal};
@@ -19,7 +20,6 @@ use crane_controller_sdk::wire::{PlantInfo, PlantState};
 use iceoryx2::prelude::ipc_threadsafe;
 use std::collections::HashSet;
 use std::path::Path;
-use crane_controller_sdk::clock::monotonic_ns;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};

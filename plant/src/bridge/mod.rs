@@ -26,13 +26,13 @@ mod state;
 pub use counters::{Counters, CountersReport};
 
 use claim::{Claims, CommandPath};
-use state::{Observer, StatePath, IDLE_POLL};
 use counters::bump;
 use crane_controller_sdk::connection::{ConnectOptions, PlantConnection, Role, WaitMode};
 use crane_controller_sdk::error::ConnectError;
 use crane_controller_sdk::remote::config::{session_config, SessionRole, ZenohConfigError};
 use crane_controller_sdk::remote::keys;
 use crane_controller_sdk::wire::bytes::as_bytes;
+use state::{Observer, StatePath, IDLE_POLL};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -114,6 +114,11 @@ const EVENT_WAIT: Duration = Duration::from_millis(1);
 /// While commands went to the plant within this long and the callback caught the states
 /// answering them, the loop leaves the states to the callback: it does not wake for each.
 const CALLBACK_FORWARDS_NS: u64 = 2_000_000;
+
+/// A plant that busy-polls notifies no state event: for this long after a state the loop polls
+/// for the next one yielding, then every [`IDLE_POLL`] (real-time plants; a lockstep plant's
+/// states are the callback's).
+const BUSY_WINDOW: Duration = Duration::from_millis(5);
 
 fn zenoh_err(what: &'static str) -> impl FnOnce(zenoh::Error) -> BridgeError {
     move |source| BridgeError::Zenoh { what, source }
@@ -211,6 +216,7 @@ pub fn run(
         states,
         counters: counters.clone(),
         plant: None,
+        busy_until: Instant::now(),
     };
     let result = bridge.run(&stop);
     bridge
@@ -230,6 +236,7 @@ struct Bridge<'a> {
     states: Arc<StatePath>,
     counters: Arc<Counters>,
     plant: Option<Attached>,
+    busy_until: Instant,
 }
 
 impl Bridge<'_> {
@@ -307,20 +314,26 @@ impl Bridge<'_> {
             return;
         };
         let observer = p.observer.clone();
-        let waited = if self.path.sent_within(CALLBACK_FORWARDS_NS)
-            && self.states.callback_forwards()
-        {
-            std::thread::sleep(EVENT_WAIT);
-            Ok(())
-        } else if observer.wait_mode() == WaitMode::Event {
-            observer.wait_for_state(EVENT_WAIT)
-        } else {
-            std::thread::sleep(IDLE_POLL);
-            Ok(())
-        };
+        let waited =
+            if self.path.sent_within(CALLBACK_FORWARDS_NS) && self.states.callback_forwards() {
+                std::thread::sleep(EVENT_WAIT);
+                Ok(())
+            } else if observer.wait_mode() == WaitMode::Event {
+                observer.wait_for_state(EVENT_WAIT)
+            } else {
+                if Instant::now() < self.busy_until {
+                    std::thread::yield_now();
+                } else {
+                    std::thread::sleep(IDLE_POLL);
+                }
+                Ok(())
+            };
         let sent = waited.and_then(|()| self.states.forward_newest(&observer, &self.path));
         match sent {
-            Ok(_) => {
+            Ok(forwarded) => {
+                if forwarded {
+                    self.busy_until = Instant::now() + BUSY_WINDOW;
+                }
                 if self.states.take_ended() {
                     self.detach("the plant ended its run");
                 }
