@@ -154,6 +154,8 @@ pub fn run(
             .wait()
             .map_err(zenoh_err("declaring the state publisher"))?,
         counters.clone(),
+        // The loop runs on this thread.
+        std::thread::current(),
     ));
     let z = Zenoh {
         _commands: {
@@ -161,8 +163,9 @@ pub fn run(
             session
                 .declare_subscriber(keys::commands(inst))
                 .callback(move |sample| {
+                    let seq = states.seq();
                     if path.forward(&sample) {
-                        states.after_command(&path);
+                        states.after_command(&path, seq);
                     }
                 })
                 .wait()
@@ -316,7 +319,8 @@ impl Bridge<'_> {
         let observer = p.observer.clone();
         let waited =
             if self.path.sent_within(CALLBACK_FORWARDS_NS) && self.states.callback_forwards() {
-                std::thread::sleep(EVENT_WAIT);
+                // Woken early when the callback gives a state up.
+                std::thread::park_timeout(EVENT_WAIT);
                 Ok(())
             } else if observer.wait_mode() == WaitMode::Event {
                 observer.wait_for_state(EVENT_WAIT)

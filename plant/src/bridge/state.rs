@@ -6,9 +6,10 @@
 //!   [`SPIN_AFTER_COMMAND`]) and puts it out itself. The round trip then has no hand-over
 //!   between threads of the bridge and no wake-up of its own.
 //! - The bridge's loop, for every other state (the first one, a real-time plant's, paused and
-//!   final states, a state the callback gave up on): it sleeps on the plant's state event (a
-//!   plant run with `--wait event` notifies each state) or polls every [`IDLE_POLL`] (a plant
-//!   that busy-polls notifies nothing).
+//!   final states, a state the callback gave up on, which wakes it): it sleeps on the plant's
+//!   state event (a plant run with `--wait event` notifies each state) or polls (a plant that
+//!   busy-polls notifies nothing); while the callback catches the states, it only looks every
+//!   millisecond.
 //!
 //! Each state is received once (the thread-safe observer hands it to one of them) and put out
 //! under one lock, so states leave in order.
@@ -21,7 +22,7 @@ use crane_controller_sdk::wire::bytes::as_bytes;
 use crane_controller_sdk::wire::plant_to_controller::plant_flags;
 use crane_controller_sdk::wire::{clock_mode, PlantState};
 use iceoryx2::prelude::ipc_threadsafe;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use zenoh::pubsub::Publisher;
@@ -50,6 +51,10 @@ pub(super) struct StatePath {
     counters: Arc<Counters>,
     // Whether the callback caught the state answering its last command.
     caught: AtomicBool,
+    // States put out so far: the callback stops polling once the loop forwarded one.
+    seq: AtomicU64,
+    // The bridge's loop, woken when the callback gives a state up to it.
+    bridge_loop: std::thread::Thread,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -58,7 +63,12 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 }
 
 impl StatePath {
-    pub fn new(publisher: Publisher<'static>, counters: Arc<Counters>) -> Self {
+    /// `bridge_loop`: the thread of the loop.
+    pub fn new(
+        publisher: Publisher<'static>,
+        counters: Arc<Counters>,
+        bridge_loop: std::thread::Thread,
+    ) -> Self {
         Self {
             observer: Mutex::new(None),
             out: Mutex::new(Out {
@@ -68,7 +78,14 @@ impl StatePath {
             }),
             counters,
             caught: AtomicBool::new(false),
+            seq: AtomicU64::new(0),
+            bridge_loop,
         }
+    }
+
+    /// How many states went out (read before a command is sent: see [`Self::after_command`]).
+    pub fn seq(&self) -> u64 {
+        self.seq.load(Ordering::SeqCst)
     }
 
     /// Whether the callback caught the state answering its last command (then the loop need
@@ -119,6 +136,7 @@ impl StatePath {
             bump(&self.counters.states_forwarded);
         }
         out.last = Some(state);
+        self.seq.fetch_add(1, Ordering::SeqCst);
         if state.plant_flags & plant_flags::FINAL != 0 {
             out.ended = true;
         }
@@ -136,9 +154,11 @@ impl StatePath {
     }
 
     /// The callback, after it sent a command: a lockstep plant answers with its next state at
-    /// once, which is polled for and put out here. A failure is left to the loop (it sees it
-    /// on its next receive and detaches).
-    pub fn after_command(&self, commands: &CommandPath) {
+    /// once, which is polled for and put out here, unless the loop put out a state since
+    /// `seq_before` ([`Self::seq`] before the command was sent). A failure is left to the loop
+    /// (it sees it on its next receive and detaches); so is a state that takes longer than
+    /// [`SPIN_AFTER_COMMAND`] (the loop is woken for it).
+    pub fn after_command(&self, commands: &CommandPath, seq_before: u64) {
         let Some(observer) = self.observer() else {
             return;
         };
@@ -147,6 +167,10 @@ impl StatePath {
         }
         let since = Instant::now();
         let caught = loop {
+            if self.seq() != seq_before {
+                // The loop was quicker.
+                break true;
+            }
             match self.forward_newest(&observer, commands) {
                 Ok(true) => break true,
                 Err(_) => break false,
@@ -158,5 +182,8 @@ impl StatePath {
             std::thread::yield_now();
         };
         self.caught.store(caught, Ordering::Relaxed);
+        if !caught {
+            self.bridge_loop.unpark();
+        }
     }
 }
