@@ -51,7 +51,7 @@ pub(super) struct StatePath {
     counters: Arc<Counters>,
     // Whether the callback caught the state answering its last command.
     caught: AtomicBool,
-    // States put out so far: the callback stops polling once the loop forwarded one.
+    // States taken for Zenoh so far: the callback stops polling once the loop took one.
     seq: AtomicU64,
     // The bridge's loop, woken when the callback gives a state up to it.
     bridge_loop: std::thread::Thread,
@@ -83,7 +83,8 @@ impl StatePath {
         }
     }
 
-    /// How many states went out (read before a command is sent: see [`Self::after_command`]).
+    /// How many states were taken for Zenoh (read before a command is sent: see
+    /// [`Self::after_command`]).
     pub fn seq(&self) -> u64 {
         self.seq.load(Ordering::SeqCst)
     }
@@ -106,6 +107,7 @@ impl StatePath {
             out.last = None;
             out.ended = false;
         }
+        self.caught.store(false, Ordering::Relaxed);
         *lock(&self.observer) = Some(Arc::new(observer));
     }
 
@@ -130,13 +132,15 @@ impl StatePath {
         let Some(state) = observer.try_receive()? else {
             return Ok(false);
         };
+        // Counted when taken, not when put: a callback that read the count before it sent its
+        // command knows whether a state was taken since (then it is not its to forward).
+        self.seq.fetch_add(1, Ordering::SeqCst);
         // Owed before it goes out: the answer cannot overtake the bookkeeping.
         commands.state_forwarded(&state);
         if out.publisher.put(as_bytes(&state)).wait().is_ok() {
             bump(&self.counters.states_forwarded);
         }
         out.last = Some(state);
-        self.seq.fetch_add(1, Ordering::SeqCst);
         if state.plant_flags & plant_flags::FINAL != 0 {
             out.ended = true;
         }
@@ -163,6 +167,8 @@ impl StatePath {
             return;
         };
         if observer.info().clock_mode != clock_mode::LOCKSTEP {
+            // A real-time plant's states are the loop's.
+            self.caught.store(false, Ordering::Relaxed);
             return;
         }
         let since = Instant::now();
