@@ -13,6 +13,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::EventOpenError;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use iceoryx2::service::port_factory::PortFactory;
+use iceoryx2::service::Service;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -59,18 +60,21 @@ impl Default for ConnectOptions {
 
 type Ipc = ipc::Service;
 
-/// A live connection to one plant instance.
-pub struct PlantConnection {
+/// A live connection to one plant instance. `S` is the iceoryx2 service variant of its ports:
+/// `ipc::Service` (the default; the ports stay on the thread that made them) or
+/// `ipc_threadsafe::Service` ([`PlantConnection::connect_threadsafe`]: the connection is
+/// `Send + Sync`, its ports guarded by mutexes). Both speak to the same plant.
+pub struct PlantConnection<S: Service = Ipc> {
     instance: String,
     info: PlantInfo,
     wait: WaitMode,
-    state: Subscriber<Ipc, PlantState, ()>,
+    state: Subscriber<S, PlantState, ()>,
     state_service:
-        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, PlantState, ()>,
-    state_event: Listener<Ipc>,
-    command: Option<(Publisher<Ipc, ControllerCommand, ()>, Notifier<Ipc>)>,
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, PlantState, ()>,
+    state_event: Listener<S>,
+    command: Option<(Publisher<S, ControllerCommand, ()>, Notifier<S>)>,
     // Declared last: ports are dropped before the node.
-    node: Node<Ipc>,
+    node: Node<S>,
 }
 
 /// The iceoryx2 service name of one of the contract's names.
@@ -141,6 +145,20 @@ impl PlantConnection {
     /// Connect to the plant instance `instance`. A plant that is not (yet) running is waited
     /// for up to `opts.connect_timeout`, so controller and plant can start in either order.
     pub fn connect(instance: &str, opts: &ConnectOptions) -> Result<Self, ConnectError> {
+        Self::connect_as(instance, opts)
+    }
+}
+
+impl PlantConnection<ipc_threadsafe::Service> {
+    /// [`PlantConnection::connect`] with thread-safe ports: the connection may be moved to and
+    /// shared with other threads (the bridge sends commands from Zenoh's receive callback).
+    pub fn connect_threadsafe(instance: &str, opts: &ConnectOptions) -> Result<Self, ConnectError> {
+        Self::connect_as(instance, opts)
+    }
+}
+
+impl<S: Service> PlantConnection<S> {
+    fn connect_as(instance: &str, opts: &ConnectOptions) -> Result<Self, ConnectError> {
         let deadline = Instant::now() + opts.connect_timeout;
         let root = opts.root_path.as_deref();
         let mut probed = false;
@@ -191,7 +209,7 @@ impl PlantConnection {
             what,
             source,
         };
-        let node = isolation::create_node(instance, config)
+        let node = isolation::create_node_of::<S>(instance, config)
             .map_err(|e| transport(CREATING_THE_NODE, boxed(e)))?;
         let open_err = |service: &'static str| {
             let inst = inst.clone();
@@ -446,6 +464,22 @@ impl PlantConnection {
         }
     }
 
+    /// Sleep until the plant notifies a state or `timeout` passes (at most 10 ms per call); a
+    /// plant that busy-polls notifies nothing, so then it returns at once. Says nothing about
+    /// whether a state came: [`Self::try_receive`] tells (a state may also be waiting already).
+    /// With thread-safe ports another thread may receive meanwhile.
+    pub fn wait_for_state(&self, timeout: Duration) -> Result<(), ReceiveError> {
+        if self.wait == WaitMode::Spin {
+            return Ok(());
+        }
+        crate::event_wait::wait_for_event(&self.state_event, timeout.min(Duration::from_millis(10)))
+            .map_err(|e| ReceiveError::Transport {
+                instance: self.instance.clone(),
+                what: "waiting on the state event",
+                source: boxed(e),
+            })
+    }
+
     /// Send a command (and notify the plant's command event). Observers cannot send.
     pub fn send(&self, cmd: &ControllerCommand) -> Result<(), SendError> {
         let Some((publisher, notifier)) = &self.command else {
@@ -485,7 +519,7 @@ impl PlantConnection {
     }
 
     /// The iceoryx2 node (for advanced use).
-    pub fn node(&self) -> &Node<Ipc> {
+    pub fn node(&self) -> &Node<S> {
         &self.node
     }
 }
