@@ -196,11 +196,17 @@ fn realtime_vf_with_30_percent_lost_answers_keeps_running() {
     let duration = 2.0;
     let mut inst = Instance::new("modes-realtime-drops");
     let report = inst.path("rt.json");
+    // The watchdog at 1 s instead of 100 ms: on a loaded CI machine the controller can be
+    // descheduled for over 100 ms (seen: 144 ms at load 6.5), which trips the drives by the
+    // watchdog, correctly, but that is not what this test is about: the missed periods here
+    // are the controller's 30 % dropped answers, which must not trip anything.
     let plant = inst.spawn_plant(&[
         "--clock",
         "realtime",
         "--duration",
         &duration.to_string(),
+        "--command-timeout-ms",
+        "1000",
         "--report-json",
         report.to_str().unwrap(),
     ]);
