@@ -397,7 +397,19 @@ fn two_users_run_instance_default_at_once() {
         } else {
             Command::new(bin("crane-plant"))
         };
-        plant.args(["serve", "--instance", "default", "--duration", "1"]);
+        // Event wait (the controller follows the plant's mode): two busy-polling pairs, four
+        // spinning processes, beside the other tests on a 2-core runner starve each other's
+        // hand-offs for seconds (seen in CI: a controller not done within 30 s); this test is
+        // about the two users' isolation, not about polling.
+        plant.args([
+            "serve",
+            "--instance",
+            "default",
+            "--wait",
+            "event",
+            "--duration",
+            "1",
+        ]);
         let mut ctrl = if as_user {
             user.command("dol-controller")
         } else {
