@@ -274,6 +274,11 @@ fn malformed_payloads_are_counted_and_never_reach_the_plant() {
     assert_eq!(last.timing.commands_received, 20, "{:?}", last.timing);
     assert_eq!(last.timing.rejected_commands, 0);
     assert_eq!(last.timing.stale_commands, 0);
+    // The 21st answer (to that last state) has reached the plant once the next state comes;
+    // only then stop the bridge (a command still in flight when it stops is dropped, rightly,
+    // and would be counted so).
+    let next = conn.receive(LONG).expect("the state after the last answer");
+    assert_eq!(next.period_index, last.period_index + 1);
 
     inst.terminate(bridge);
     let b = inst.wait(bridge, LONG);
