@@ -2,6 +2,7 @@
 
 use crate::clock::monotonic_ns;
 use crate::error::{ConnectError, ReceiveError, SendError, TransportError};
+use crate::event_wait::PollableService;
 use crate::isolation::qos::{self, QosMismatch};
 use crate::isolation::{self, InstanceCheckError};
 use crate::wire::{self, service_name, ControllerCommand, PlantInfo, PlantState};
@@ -157,7 +158,7 @@ impl PlantConnection<ipc_threadsafe::Service> {
     }
 }
 
-impl<S: Service> PlantConnection<S> {
+impl<S: PollableService> PlantConnection<S> {
     fn connect_as(instance: &str, opts: &ConnectOptions) -> Result<Self, ConnectError> {
         let deadline = Instant::now() + opts.connect_timeout;
         let root = opts.root_path.as_deref();

@@ -82,6 +82,7 @@ pub mod error;
 pub mod event_wait;
 pub mod fault_injection;
 pub mod isolation;
+mod os;
 pub mod prelude;
 #[cfg(feature = "zenoh")]
 pub mod remote;

@@ -41,6 +41,15 @@ pub fn wait_until_ns(deadline_ns: u64, spin_ns: u64) -> u64 {
     }
 }
 
+/// Set the calling thread's timer slack to 1 ns: without it every timed sleep (clock_nanosleep,
+/// ppoll) may end up to 50 µs late, so that the kernel can batch wake-ups.
+pub fn precise_timer_slack() {
+    // SAFETY: PR_SET_TIMERSLACK takes one integer argument; failure leaves the default slack.
+    unsafe {
+        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
+    }
+}
+
 /// What the real-time setup achieved.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct RtSetup {
@@ -54,10 +63,7 @@ pub struct RtSetup {
 /// 50 µs late) and ask for SCHED_FIFO at `priority`; locking and FIFO need privileges and are
 /// skipped (reported in the result) without them.
 pub fn setup_realtime(priority: Option<i32>) -> RtSetup {
-    // SAFETY: PR_SET_TIMERSLACK takes one integer argument; failure leaves the default slack.
-    unsafe {
-        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
-    }
+    precise_timer_slack();
     // SAFETY: mlockall only takes flags; failure is reported through the return value.
     let memory_locked = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0;
     let fifo_priority = priority.and_then(|p| {

@@ -67,6 +67,29 @@ fn malformed_command_lines_and_configs_are_refused_with_a_message() {
             vec!["--command-timeout-ms", "0"],
         ),
         (
+            serve(&["--poll-margin-us", "20"]),
+            vec!["--poll-margin-us", "--wait event"],
+        ),
+        (
+            serve(&[
+                "--clock",
+                "realtime",
+                "--wait",
+                "event",
+                "--poll-margin-us",
+                "20",
+            ]),
+            vec!["--poll-margin-us", "--clock lockstep"],
+        ),
+        (
+            serve(&["--wait", "event", "--poll-margin-us=-5"]),
+            vec!["--poll-margin-us", "-5"],
+        ),
+        (
+            serve(&["--wait", "event", "--poll-margin-us", "inf"]),
+            vec!["--poll-margin-us", "inf"],
+        ),
+        (
             vec!["serve".into(), "--instance".into(), "a/b".into()],
             vec!["instance name", "a/b"],
         ),

@@ -425,31 +425,35 @@ fn monitor_attaches_and_detaches_without_disturbing_the_plant() {
     assert_eq!(hil["energy"], sim["energy"]);
 }
 
-#[test]
-fn event_wait_mode_runs_in_both_clocks_and_stops_on_sigterm() {
-    let mut inst = Instance::new("event-mode");
-    let (report, sim_report) = (inst.path("ev.json"), inst.path("sim.json"));
-    // Lockstep with event waits: same trajectory as offline.
+/// A 0.5 s lockstep run of `dol-controller` against a plant with `serve_args`, and `simulate`
+/// of the same: their reports (the plant waits for commands at most 5 s of wall time).
+fn dol_run_and_simulate(
+    inst: &mut Instance,
+    serve_args: &[&str],
+) -> (serde_json::Value, serde_json::Value) {
+    let (report, sim_report) = (inst.path("run.json"), inst.path("sim.json"));
     let sim = Command::new(bin("crane-plant"))
         .args(["simulate", "--duration", "0.5", "--report-json"])
         .arg(&sim_report)
         .output()
         .unwrap();
     assert!(sim.status.success());
-    let plant = inst.spawn_plant(&[
-        "--wait",
-        "event",
-        "--duration",
-        "0.5",
-        "--command-timeout-ms",
-        "5000",
-        "--report-json",
-        report.to_str().unwrap(),
-    ]);
+    let mut args = serve_args.to_vec();
+    args.extend(["--duration", "0.5", "--command-timeout-ms", "5000"]);
+    args.extend(["--report-json", report.to_str().unwrap()]);
+    let plant = inst.spawn_plant(&args);
     let ctrl = inst.spawn_controller("dol-controller", &[]);
     assert!(inst.wait(ctrl, LONG).status.success());
-    assert!(inst.wait(plant, LONG).status.success());
-    let (ev, sim) = (json(&report), json(&sim_report));
+    let p = inst.wait(plant, LONG);
+    assert!(p.status.success(), "{}", stderr(&p));
+    (json(&report), json(&sim_report))
+}
+
+#[test]
+fn event_wait_mode_runs_in_both_clocks_and_stops_on_sigterm() {
+    let mut inst = Instance::new("event-mode");
+    // Lockstep with event waits: same trajectory as offline.
+    let (ev, sim) = dol_run_and_simulate(&mut inst, &["--wait", "event"]);
     assert_eq!(ev["counters"]["commands_on_time"], 5000);
     assert_eq!(ev["characteristics"], sim["characteristics"]);
     // Real time with event waits: runs to its end (a sub-µs wait must not block forever).
@@ -484,6 +488,19 @@ fn event_wait_mode_runs_in_both_clocks_and_stops_on_sigterm() {
     );
     assert!(stdout(&p).contains("served"));
     let _ = inst.wait(ctrl, LONG);
+}
+
+/// `--poll-margin-us` changes how the plant waits, never what it computes: the lockstep run
+/// with it equals `simulate` bit for bit, and the report names the margin.
+#[test]
+fn poll_margin_keeps_the_lockstep_run_bit_for_bit() {
+    let mut inst = Instance::new("poll-margin");
+    let serve = ["--wait", "event", "--poll-margin-us", "20"];
+    let (run, sim) = dol_run_and_simulate(&mut inst, &serve);
+    assert_eq!(run["poll_margin_us"], 20.0);
+    assert_eq!(run["counters"]["commands_on_time"], 5000);
+    assert_eq!(run["characteristics"], sim["characteristics"]);
+    assert_eq!(run["energy"], sim["energy"]);
 }
 
 #[test]

@@ -59,6 +59,13 @@ pub struct Args {
     /// margin must cover the machine's wake-up latency, docs/benchmarks.md).
     #[arg(long, default_value_t = 1000.0)]
     spin_margin_us: f64,
+    /// Lockstep with `--wait event`: sleep on the command event only until this long before
+    /// the answer is expected (the fastest of the last 32 round trips), then poll for it,
+    /// yielding the core between looks, for at most 300 µs [µs]. An answer found by polling
+    /// saves the wake-up by its notification (10-25 µs on a VM): for remote controllers
+    /// behind `crane-plant bridge` (docs/scale-out.md). Default: sleep until notified.
+    #[arg(long)]
+    poll_margin_us: Option<f64>,
     /// Lockstep: housekeeping passes inside a wait for the command only after it lasted this
     /// long [µs] (benchmark before/after; 0 = inside every round trip it falls due in).
     #[arg(long, hide = true, default_value_t = crane_plant::server::HOUSEKEEPING_IN_WAIT_AFTER_NS / 1000)]
@@ -97,6 +104,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "--spin-margin-us {} is invalid: expected a time from 0 to 1e6 µs",
         a.spin_margin_us
     );
+    if let Some(m) = a.poll_margin_us {
+        anyhow::ensure!(
+            m.is_finite() && (0.0..=1e6).contains(&m),
+            "--poll-margin-us {m} is invalid: expected a time from 0 to 1e6 µs"
+        );
+        anyhow::ensure!(
+            a.clock == ClockKind::Lockstep && a.wait == WaitKind::Event,
+            "--poll-margin-us applies to --clock lockstep --wait event only (realtime: \
+             --spin-margin-us; --wait spin polls all the time)"
+        );
+    }
     anyhow::ensure!(
         a.record.is_none() || a.clock == ClockKind::Lockstep,
         "--record needs --clock lockstep: the record is written on the period thread, which the \
@@ -115,6 +133,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     opts.realtime.missed = a.missed_periods;
     opts.realtime.spin_ns = (a.spin_margin_us * 1000.0).round() as u64;
     opts.housekeeping_in_wait_after_ns = a.housekeeping_in_wait_after_us.saturating_mul(1000);
+    opts.poll_margin = a
+        .poll_margin_us
+        .map(|us| Duration::from_nanos((us * 1000.0).round() as u64));
     opts.trace = a.out.trace.clone();
     opts.record = a.record.clone();
     opts.trace_every = a.out.trace_every(params.simulation.dt_s)?;

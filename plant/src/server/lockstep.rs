@@ -3,6 +3,7 @@
 //! controller is told by liveness (its node died or its command port closed), not by wall
 //! time; a wall-clock stall limit applies only when asked for (`serve --stall-timeout-ms`).
 
+use super::answer_poll::{next_step, AnswerForecast, WaitStep};
 use super::link::{Link, LoopError};
 use super::WaitKind;
 use crate::rt::monotonic_ns;
@@ -70,6 +71,9 @@ pub struct LockstepOptions {
     /// ([`HOUSEKEEPING_IN_WAIT_AFTER_NS`]; 0: as soon as due, inside the round trip, as before
     /// 2026-12-16 — kept for the benchmark's before/after).
     pub housekeeping_in_wait_after_ns: u64,
+    /// With [`WaitKind::Event`]: sleep on the event until this long before the expected
+    /// answer, then poll ([`super::answer_poll`]) [ns]; `None` sleeps until the notification.
+    pub poll_margin_ns: Option<u64>,
 }
 
 /// One housekeeping pass: deliver history to late subscribers, answer control requests, free
@@ -101,6 +105,7 @@ pub fn run(
     let stall_ns = o.stall_timeout.map(crate::rt::ns);
     let mut orphan_deadline: Option<u64> = None;
     let mut housekeeping_at = monotonic_ns();
+    let mut forecast = o.poll_margin_ns.map(AnswerForecast::new);
     while !l.should_stop() {
         l.begin_period()?;
         if l.rt.paused() {
@@ -115,6 +120,7 @@ pub fn run(
         let mut liveness = Liveness::Alive;
         let mut spins: u32 = 0;
         let mut sent_ns = 0;
+        let poll_from = forecast.as_ref().and_then(|f| f.poll_from(published_at));
         loop {
             let polled = l.receive()?;
             if polled == Some(Offer::OnTime) {
@@ -157,11 +163,17 @@ pub fn run(
             }
             match (o.wait, orphan_deadline) {
                 (WaitKind::Spin, _) | (WaitKind::Event, Some(_)) => std::hint::spin_loop(),
-                (WaitKind::Event, None) => l.ports.wait_command_event(Duration::from_millis(1))?,
+                (WaitKind::Event, None) => match next_step(monotonic_ns(), poll_from) {
+                    WaitStep::Sleep(d) => l.ports.wait_command_event(d)?,
+                    WaitStep::Poll => std::thread::yield_now(),
+                },
             }
         }
         let now = monotonic_ns();
         if l.rt.has_on_time() {
+            if let Some(f) = forecast.as_mut() {
+                f.record(now.saturating_sub(published_at));
+            }
             if state.period_index >= ROUND_TRIP_WARMUP {
                 let _ = round_trip
                     .total
@@ -175,6 +187,9 @@ pub fn run(
             orphan_deadline = None;
         } else {
             // Orphaned: one period per control period of wall time, without catching up.
+            if let Some(f) = forecast.as_mut() {
+                f.clear();
+            }
             let base = orphan_deadline
                 .unwrap_or(now)
                 .max(now.saturating_sub(period_ns));

@@ -1,6 +1,7 @@
 //! The HIL server: a thin adapter that joins the per-period core ([`crate::runtime`]) to one
 //! controller (plus observers) over iceoryx2, paced by one of two clock loops.
 
+mod answer_poll;
 mod link;
 mod lockstep;
 mod ports;
@@ -72,6 +73,10 @@ pub struct ServeOptions {
     pub realtime: RealtimeOptions,
     /// Lockstep: housekeeping inside a wait only after it lasted this long [ns].
     pub housekeeping_in_wait_after_ns: u64,
+    /// Lockstep with [`WaitKind::Event`]: sleep on the command event until this long before
+    /// the answer expected from the recent round trips, then poll for it; `None` (the default)
+    /// sleeps until the controller's notification.
+    pub poll_margin: Option<Duration>,
 }
 
 impl ServeOptions {
@@ -91,6 +96,7 @@ impl ServeOptions {
             record: None,
             realtime: RealtimeOptions::default(),
             housekeeping_in_wait_after_ns: HOUSEKEEPING_IN_WAIT_AFTER_NS,
+            poll_margin: None,
         }
     }
 }
@@ -133,6 +139,23 @@ pub fn serve(
     on_ready: impl FnOnce(),
 ) -> Result<ServeReport, ServeError> {
     let plant = Plant::new(params)?;
+    if let Some(m) = opts.poll_margin {
+        if opts.clock != ClockKind::Lockstep || opts.wait != WaitKind::Event {
+            return Err(ServeError::Options(
+                "a poll margin applies to --clock lockstep --wait event only (realtime: \
+                 --spin-margin-us; --wait spin polls all the time)"
+                    .into(),
+            ));
+        }
+        if m > Duration::from_secs(1) {
+            return Err(ServeError::Options(format!(
+                "poll margin = {} µs is invalid: expected 0 to 1e6 µs",
+                m.as_secs_f64() * 1e6
+            )));
+        }
+        // The sleep until the margin must end on time.
+        crate::rt::precise_timer_slack();
+    }
     if let Some(d) = opts.duration_s {
         if !(d.is_finite() && d > 0.0) {
             return Err(ServeError::Options(format!(
@@ -194,6 +217,7 @@ pub fn serve(
                 wait: opts.wait,
                 stall_timeout: opts.stall_timeout,
                 housekeeping_in_wait_after_ns: opts.housekeeping_in_wait_after_ns,
+                poll_margin_ns: opts.poll_margin.map(crate::rt::ns),
             };
             (lockstep::run(&mut link, &o, &mut round_trip), None)
         }
@@ -217,6 +241,7 @@ pub fn serve(
         instance: opts.instance.clone(),
         clock: opts.clock,
         wait: opts.wait,
+        poll_margin_us: opts.poll_margin.map(|d| d.as_secs_f64() * 1e6),
         run: finished.report,
         counters: CountersReport::new(
             &finished.counters,

@@ -13,6 +13,8 @@ pub struct ServeReport {
     pub clock: ClockKind,
     /// Wait mode.
     pub wait: WaitKind,
+    /// Lockstep, event wait: `serve --poll-margin-us`, if set [µs].
+    pub poll_margin_us: Option<f64>,
     /// Table 1 and energy of the run (as `simulate` reports them).
     #[serde(flatten)]
     pub run: RunReport,

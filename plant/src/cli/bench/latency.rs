@@ -121,13 +121,19 @@ pub fn modes(with_controller: bool) -> Vec<Mode> {
         Mode {
             name: "zenoh",
             what: "plant (lockstep, sleeping on iceoryx2 events), bridge and echo-controller --remote over loopback TCP",
-            measure: |r| super::zenoh::through_bridge(r.count, "event"),
+            measure: |r| super::zenoh::through_bridge(r.count, "event", &[]),
+            default: true,
+        },
+        Mode {
+            name: "zenoh_poll_margin",
+            what: "zenoh with the plant polling from 20 µs before the expected answer (serve --poll-margin-us 20)",
+            measure: |r| super::zenoh::through_bridge(r.count, "event", &["--poll-margin-us", "20"]),
             default: true,
         },
         Mode {
             name: "zenoh_plant_spin",
             what: "zenoh with the plant busy-polling (on 2 cores it starves the bridge's Zenoh threads: ms tail)",
-            measure: |r| super::zenoh::through_bridge(r.count, "spin"),
+            measure: |r| super::zenoh::through_bridge(r.count, "spin", &[]),
             default: false,
         },
         Mode {
@@ -158,6 +164,7 @@ const RATIOS: &[(&str, &str)] = &[
     ("udp_spin", "plant_spin"),
     ("controller", "plant_spin"),
     ("zenoh", "zenoh_raw"),
+    ("zenoh_poll_margin", "zenoh_raw"),
     ("zenoh_plant_spin", "zenoh_raw"),
     ("zenoh", "plant_spin"),
 ];

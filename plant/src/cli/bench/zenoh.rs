@@ -33,8 +33,8 @@ fn zerr(e: zenoh::Error) -> anyhow::Error {
 }
 
 /// Lockstep plant, bridge and `echo-controller --remote`, three processes; the plant's
-/// publish → command receipt histogram.
-pub(super) fn through_bridge(count: u64, wait: &str) -> anyhow::Result<Value> {
+/// publish → command receipt histogram. `extra`: more arguments of the plant's `serve`.
+pub(super) fn through_bridge(count: u64, wait: &str, extra: &[&str]) -> anyhow::Result<Value> {
     let params = PlantParams::default();
     let duration = format!(
         "{}",
@@ -47,7 +47,9 @@ pub(super) fn through_bridge(count: u64, wait: &str) -> anyhow::Result<Value> {
     let plant = spawn(
         Command::new(&exe)
             .args(["serve", "--instance", &inst, "--clock", "lockstep"])
-            .args(["--wait", wait, "--duration", &duration, "--report-json"])
+            .args(["--wait", wait, "--duration", &duration])
+            .args(extra)
+            .arg("--report-json")
             .arg(&report),
     )?;
     let bridge =
