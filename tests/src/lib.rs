@@ -120,6 +120,22 @@ impl Instance {
     /// Start `crane-plant bridge --instance NAME --listen ENDPOINT ARGS...` (a crane-plant
     /// built with the `zenoh` feature).
     pub fn spawn_bridge(&mut self, listen: &str, args: &[&str]) -> usize {
+        // A bridge built without Zenoh exits at once, and a test would then wait for states
+        // the bridge never forwards until its long timeout: say what to do instead.
+        static WITH_ZENOH: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        let with_zenoh = *WITH_ZENOH.get_or_init(|| {
+            let out = Command::new(bin("crane-plant"))
+                .arg("--version")
+                .output()
+                .expect("crane-plant --version");
+            String::from_utf8_lossy(&out.stdout).contains("zenoh")
+        });
+        assert!(
+            with_zenoh,
+            "{} was built without the zenoh feature: run `cargo build --release -p crane-plant \
+             -p crane-examples --features crane-plant/zenoh,crane-examples/zenoh` first",
+            bin("crane-plant").display()
+        );
         let mut cmd = Command::new(bin("crane-plant"));
         cmd.arg("bridge")
             .arg("--instance")

@@ -21,9 +21,17 @@ mod wire_schema;
 
 use clap::{Parser, Subcommand};
 
+/// The version, and the optional features built in (a test harness asks before it starts a
+/// bridge: `crane-plant --version`).
+const VERSION: &str = if cfg!(feature = "zenoh") {
+    concat!(env!("CARGO_PKG_VERSION"), " (features: zenoh)")
+} else {
+    env!("CARGO_PKG_VERSION")
+};
+
 /// Tower crane plant with induction motor drives, offline and hardware-in-the-loop.
 #[derive(Debug, Parser)]
-#[command(name = "crane-plant", version, about)]
+#[command(name = "crane-plant", version = VERSION, about)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
