@@ -92,6 +92,21 @@ fn housekeep(l: &mut Link, orphaned: bool, round_trip: &mut RoundTrips) -> Resul
     Ok(())
 }
 
+/// The deadline of an orphaned period whose state went out at `published_at`, given the
+/// `deadline` its pacing set (one control period after the previous one's) [ns]. Normally
+/// that deadline is most of a period away and stands. When it is less than half a period
+/// away (the previous period's close and a housekeeping pass ran past it: listing nodes,
+/// cleaning dead ones, can take tens of ms on a loaded machine), the period gets a whole
+/// control period from its publish instead: without it the plant would close each state as
+/// soon as it is out, and no successor could ever answer one on time and take over.
+pub fn answer_window(deadline: u64, published_at: u64, period_ns: u64) -> u64 {
+    if deadline.saturating_sub(published_at) < period_ns / 2 {
+        published_at + period_ns
+    } else {
+        deadline
+    }
+}
+
 /// Run until stopped. Before the first command the plant waits indefinitely at period 0.
 /// When the controller is lost, the drives trip and the plant, orphaned, runs on at
 /// real-time pace (one period per control period of wall time) until a controller answers
@@ -117,6 +132,7 @@ pub fn run(
         }
         let state = l.publish_state()?;
         let published_at = state.publish_monotonic_ns;
+        orphan_deadline = orphan_deadline.map(|d| answer_window(d, published_at, period_ns));
         let mut liveness = Liveness::Alive;
         let mut spins: u32 = 0;
         let mut sent_ns = 0;
@@ -220,4 +236,36 @@ fn hold_paused(l: &mut Link) -> Result<(), LoopError> {
         std::thread::sleep(Duration::from_micros(200));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::answer_window;
+
+    const P: u64 = 100_000;
+
+    #[test]
+    fn an_orphaned_period_on_pace_keeps_its_deadline() {
+        // Published 3 µs after the previous deadline: the next one, a period later, stands.
+        assert_eq!(answer_window(1_000_000 + P, 1_003_000, P), 1_000_000 + P);
+        // Published with half a period left: still on pace.
+        assert_eq!(
+            answer_window(1_000_000 + P, 1_000_000 + P / 2, P),
+            1_000_000 + P
+        );
+    }
+
+    #[test]
+    fn an_orphaned_period_after_an_overrun_is_open_for_a_whole_period() {
+        // A 20 ms housekeeping pass ran past the deadline: the state published after it is
+        // open for a control period, not closed at once.
+        let deadline = 1_000_000 + P;
+        let published = deadline + 20_000_000;
+        assert_eq!(answer_window(deadline, published, P), published + P);
+        // Published just before a deadline (less than half a period left).
+        assert_eq!(
+            answer_window(deadline, deadline - P / 4, P),
+            deadline - P / 4 + P
+        );
+    }
 }
