@@ -166,6 +166,47 @@ fn both_running(s: &PlantState) -> bool {
         .all(|d| d.status == status::RUNNING && d.fault == fault::NONE)
 }
 
+/// A state in a failure message: period, drive status and fault, the command counters.
+fn brief(s: &PlantState) -> String {
+    let t = &s.timing;
+    format!(
+        "period {} (sim {:.4} s), slewing {}/{}, derricking {}/{} (status/fault), commands \
+         on time {}, stale {}, missing {}, timeouts {}",
+        s.period_index,
+        s.sim_time_s,
+        s.slewing.status,
+        s.slewing.fault,
+        s.derricking.status,
+        s.derricking.fault,
+        t.commands_on_time,
+        t.stale_commands,
+        t.missing_commands,
+        t.command_timeouts
+    )
+}
+
+/// The iceoryx2 nodes of an instance, for a failure message: alive, dead (whose ports the
+/// plant frees) and dead without details (killed while creating the node: iceoryx2 cannot
+/// clean these under a custom root, and every dead-node pass of the plant lists them again).
+fn nodes_of(instance: &str) -> String {
+    use iceoryx2::node::NodeView;
+    use iceoryx2::prelude::*;
+    let Ok(config) = crane_controller_sdk::wire::instance_config_in(None, instance) else {
+        return "?".to_string();
+    };
+    let (mut alive, mut dead, mut bare, mut other) = (0, 0, 0, 0);
+    let _ = Node::<ipc::Service>::list(&config, |state| {
+        match &state {
+            NodeState::Alive(_) => alive += 1,
+            NodeState::Dead(v) if v.details().is_none() => bare += 1,
+            NodeState::Dead(_) => dead += 1,
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => other += 1,
+        }
+        CallbackProgression::Continue
+    });
+    format!("{alive} alive, {dead} dead, {bare} dead without details, {other} other")
+}
+
 /// Output of a child that should still be running, for a failure message.
 fn describe(out: &Output) -> String {
     format!(
@@ -562,8 +603,20 @@ fn controllers_killed_at_random_moments_never_take_the_plant_down() {
         }
         inst.kill(victim);
         assert!(inst.running(plant), "round {i}: plant died");
-        let tripped = wait_for_state(&obs, Duration::from_secs(10), both_timed_out)
-            .unwrap_or_else(|| panic!("round {i}: drives not tripped after the kill"));
+        let mut newest = None;
+        let tripped = wait_for_state(&obs, Duration::from_secs(10), |s| {
+            newest = Some(*s);
+            both_timed_out(s)
+        })
+        .unwrap_or_else(|| {
+            panic!(
+                "round {i}: drives not tripped after the kill (victim killed after {life:?}); \
+                 newest state: {}; before the victim: {}; nodes: {}",
+                newest.as_ref().map_or("none".to_string(), brief),
+                brief(&idle),
+                nodes_of(&inst.name)
+            )
+        });
         assert_state_sane(&tripped, limit);
         if tripped.timing.commands_on_time > idle.timing.commands_on_time {
             commanding += 1;
@@ -582,13 +635,13 @@ fn controllers_killed_at_random_moments_never_take_the_plant_down() {
             let out = output_of(&mut inst, checker);
             panic!(
                 "round {i} (victim killed after {life:?}): no takeover by a new controller \
-                 (newest state {:?}); controller: {}",
-                obs.try_receive().ok().flatten().map(|s| (
-                    s.period_index,
-                    s.slewing.status,
-                    s.slewing.fault,
-                    s.timing.commands_on_time
-                )),
+                 (newest state: {}; nodes: {}); controller: {}",
+                obs.try_receive()
+                    .ok()
+                    .flatten()
+                    .as_ref()
+                    .map_or("none".to_string(), brief),
+                nodes_of(&inst.name),
                 describe(&out)
             );
         };
