@@ -9,7 +9,7 @@ use crane_plant::model::params::InverterModel;
 use crane_plant::model::{
     phase_currents, stator_current, DriveId, Plant, PlantParams, VoltageReference,
 };
-use switching_common::{apply_vf, ideal, on, params, stiff};
+use switching_common::{apply_vf, ideal, on, params, run_vf, stiff};
 
 fn double_update(mut p: PlantParams, carrier_hz: f64) -> PlantParams {
     for d in [&mut p.slewing_drive, &mut p.derricking_drive] {
@@ -154,11 +154,7 @@ fn double_update_admits_half_integer_carriers_and_the_balance_closes() {
     assert!(msg.contains("5000 Hz"), "{msg}");
     for carrier_hz in [5e3, 15e3] {
         let mut plant = Plant::new(&double_update(p.clone(), carrier_hz)).unwrap();
-        for _ in 0..4_000 {
-            apply_vf(&mut plant);
-            plant.step();
-        }
-        let e = plant.energy_balance();
+        let e = run_vf(&mut plant, 4_000);
         eprintln!(
             "double update {carrier_hz} Hz: residual_rel {:.1e}, switching {:.2} J",
             e.residual_rel(),

@@ -8,7 +8,7 @@ mod switching_common;
 
 use crane_plant::model::params::InverterModel;
 use crane_plant::model::{idx, phase_currents, DriveId, Plant, VoltageReference};
-use switching_common::{apply_vf, ideal, on, params, stiff};
+use switching_common::{ideal, on, params, run_vf, stiff};
 
 /// (c) Dead time t_d: a switch turns on t_d after its ideal edge, meanwhile the leg follows the
 /// diode of the phase current (lower for i > 0, upper for i < 0). One of the two edges per
@@ -156,11 +156,7 @@ fn conduction_and_switching_losses_are_the_device_parameters() {
 #[test]
 fn energy_balance_closes_with_the_switching_model_and_dead_time() {
     let mut plant = Plant::new(&params(InverterModel::Switching, 2e-6, 50e-6)).unwrap();
-    for _ in 0..10_000 {
-        apply_vf(&mut plant);
-        plant.step();
-    }
-    let e = plant.energy_balance();
+    let e = run_vf(&mut plant, 10_000);
     eprintln!(
         "switching V/f 0.5 s: residual_rel {:.2e}, conduction {:.3} J, switching {:.3} J, diodes (rectifiers) {:.3} J, input {:.1} J",
         e.residual_rel(),
@@ -182,11 +178,7 @@ fn energy_balance_closes_with_switching_drives_on_a_shared_link() {
     let mut p = params(InverterModel::Switching, 2e-6, 50e-6);
     p.dc_link.shared = true;
     let mut plant = Plant::new(&p).unwrap();
-    for _ in 0..4_000 {
-        apply_vf(&mut plant);
-        plant.step();
-    }
-    let e = plant.energy_balance();
+    let e = run_vf(&mut plant, 4_000);
     eprintln!(
         "shared link, switching V/f 0.2 s: residual_rel {:.2e}, switching {:.3} J",
         e.residual_rel(),

@@ -3,7 +3,9 @@
 #![allow(dead_code)]
 
 use crane_plant::model::params::InverterModel;
-use crane_plant::model::{Phasor, Plant, PlantParams, VoltageCommand, VoltageReference};
+use crane_plant::model::{
+    EnergyBalance, Phasor, Plant, PlantParams, VoltageCommand, VoltageReference,
+};
 use std::f64::consts::PI;
 
 /// Both drives on inverter `model` with dead time `dead_time_s` [s] and plant step `dt_s` [s].
@@ -74,4 +76,13 @@ pub fn apply_vf(plant: &mut Plant) {
         let t = plant.time();
         plant.apply_commands([on(vf(t, 1.0)), on(vf(t, -1.0))]);
     }
+}
+
+/// Run `steps` plant steps under the V/f commands; the energy balance after them.
+pub fn run_vf(plant: &mut Plant, steps: usize) -> EnergyBalance {
+    for _ in 0..steps {
+        apply_vf(plant);
+        plant.step();
+    }
+    plant.energy_balance()
 }
