@@ -33,13 +33,11 @@ pub trait PollableService: iceoryx2::service::Service + sealed::Sealed {
     fn listener_descriptor(listener: &Listener<Self>) -> &iceoryx2::prelude::FileDescriptor;
 }
 
-impl PollableService for iceoryx2::prelude::ipc::Service {
-    fn listener_descriptor(listener: &Listener<Self>) -> &iceoryx2::prelude::FileDescriptor {
-        listener.file_descriptor()
-    }
-}
-
-impl PollableService for iceoryx2::prelude::ipc_threadsafe::Service {
+impl<S> PollableService for S
+where
+    S: iceoryx2::service::Service + sealed::Sealed,
+    Listener<S>: FileDescriptorBased,
+{
     fn listener_descriptor(listener: &Listener<Self>) -> &iceoryx2::prelude::FileDescriptor {
         listener.file_descriptor()
     }
@@ -58,7 +56,7 @@ pub fn wait_for_event<S: PollableService>(
     if drain(listener)? > 0 || timeout < Duration::from_micros(1) {
         return Ok(());
     }
-    let fd = crate::os::raw_fd(S::listener_descriptor(listener));
+    let fd = S::listener_descriptor(listener);
     if crate::os::wait_readable(fd, timeout).map_err(EventWaitError::Poll)? {
         drain(listener)?;
     }

@@ -24,19 +24,18 @@ pub fn effective_uid() -> u32 {
     unsafe { libc::geteuid() }
 }
 
-/// The raw descriptor of an iceoryx2 construct (an event listener's socket), to poll it.
-pub(crate) fn raw_fd(fd: &iceoryx2::prelude::FileDescriptor) -> i32 {
-    // SAFETY: the value is only read and passed to ppoll below while the owner (the
-    // listener, borrowed by the caller for the whole wait) keeps the descriptor open; it is
-    // never closed or stored here.
-    unsafe { fd.native_handle() }
-}
-
-/// Sleep until `fd` is readable or `timeout` passed, whichever comes first; a signal ends the
-/// sleep early. The timeout is a high-resolution timer (ppoll), accurate to the thread's timer
-/// slack, unlike a socket's `SO_RCVTIMEO`, which counts whole scheduler ticks (a 30 µs
-/// timeout slept 8 ms on a 250 Hz kernel). Returns whether the descriptor is readable.
-pub(crate) fn wait_readable(fd: i32, timeout: Duration) -> std::io::Result<bool> {
+/// Sleep until `fd` (an iceoryx2 event listener's socket) is readable or `timeout` passed,
+/// whichever comes first; a signal ends the sleep early. The timeout is a high-resolution timer
+/// (ppoll), accurate to the thread's timer slack, unlike a socket's `SO_RCVTIMEO`, which counts
+/// whole scheduler ticks (a 30 µs timeout slept 8 ms on a 250 Hz kernel). Returns whether the
+/// descriptor is readable.
+pub(crate) fn wait_readable(
+    fd: &iceoryx2::prelude::FileDescriptor,
+    timeout: Duration,
+) -> std::io::Result<bool> {
+    // SAFETY: the value is only passed to ppoll below while `fd`, borrowed for the whole call,
+    // keeps the descriptor open; it is never closed or stored.
+    let fd = unsafe { fd.native_handle() };
     let mut pfd = libc::pollfd {
         fd,
         events: libc::POLLIN,

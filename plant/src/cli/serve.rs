@@ -104,15 +104,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "--spin-margin-us {} is invalid: expected a time from 0 to 1e6 µs",
         a.spin_margin_us
     );
+    // Where the margin applies is the server's check (`ServeError::Options`).
     if let Some(m) = a.poll_margin_us {
         anyhow::ensure!(
             m.is_finite() && (0.0..=1e6).contains(&m),
             "--poll-margin-us {m} is invalid: expected a time from 0 to 1e6 µs"
-        );
-        anyhow::ensure!(
-            a.clock == ClockKind::Lockstep && a.wait == WaitKind::Event,
-            "--poll-margin-us applies to --clock lockstep --wait event only (realtime: \
-             --spin-margin-us; --wait spin polls all the time)"
         );
     }
     anyhow::ensure!(

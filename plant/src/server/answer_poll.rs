@@ -18,9 +18,9 @@ pub const RECENT: usize = 32;
 /// event again.
 pub const POLL_STRETCH_NS: u64 = 300_000;
 
-/// The longest sleep on the command event while waiting [ns]: the stop flag, housekeeping and
+/// The longest sleep on the command event while waiting: the stop flag, housekeeping and
 /// liveness are looked at least this often.
-pub const EVENT_SLEEP_NS: u64 = 1_000_000;
+pub const EVENT_SLEEP: Duration = Duration::from_millis(1);
 
 /// The fastest of the recent round trips, and when to start polling for the next answer.
 #[derive(Debug, Clone)]
@@ -72,16 +72,15 @@ impl AnswerForecast {
     }
 }
 
-/// The next step of a wait at `now_ns` with polling from `poll_from_ns` (see
-/// [`AnswerForecast::poll_from`]; `None`: sleep on the event only).
-pub fn next_step(now_ns: u64, poll_from_ns: Option<u64>) -> WaitStep {
-    let event_sleep = Duration::from_nanos(EVENT_SLEEP_NS);
-    match poll_from_ns {
-        Some(from) if now_ns < from => {
-            WaitStep::Sleep(Duration::from_nanos((from - now_ns).min(EVENT_SLEEP_NS)))
-        }
-        Some(from) if now_ns - from < POLL_STRETCH_NS => WaitStep::Poll,
-        Some(_) | None => WaitStep::Sleep(event_sleep),
+/// The next step at `now_ns` of a wait that polls from `poll_from_ns` (see
+/// [`AnswerForecast::poll_from`]; without a forecast the wait is [`EVENT_SLEEP`]s alone).
+pub fn next_step(now_ns: u64, poll_from_ns: u64) -> WaitStep {
+    if now_ns < poll_from_ns {
+        WaitStep::Sleep(Duration::from_nanos(poll_from_ns - now_ns).min(EVENT_SLEEP))
+    } else if now_ns - poll_from_ns < POLL_STRETCH_NS {
+        WaitStep::Poll
+    } else {
+        WaitStep::Sleep(EVENT_SLEEP)
     }
 }
 
@@ -113,21 +112,20 @@ mod tests {
 
     #[test]
     fn sleep_until_the_stretch_poll_through_it_then_sleep_on_the_event() {
-        let ms = Duration::from_nanos(EVENT_SLEEP_NS);
-        assert_eq!(next_step(10, None), WaitStep::Sleep(ms));
+        let ms = EVENT_SLEEP;
         assert_eq!(
-            next_step(1_000, Some(71_000)),
+            next_step(1_000, 71_000),
             WaitStep::Sleep(Duration::from_nanos(70_000))
         );
         // Never longer than the event sleep.
-        assert_eq!(next_step(0, Some(5_000_000)), WaitStep::Sleep(ms));
-        assert_eq!(next_step(71_000, Some(71_000)), WaitStep::Poll);
+        assert_eq!(next_step(0, 5_000_000), WaitStep::Sleep(ms));
+        assert_eq!(next_step(71_000, 71_000), WaitStep::Poll);
         assert_eq!(
-            next_step(71_000 + POLL_STRETCH_NS - 1, Some(71_000)),
+            next_step(71_000 + POLL_STRETCH_NS - 1, 71_000),
             WaitStep::Poll
         );
         assert_eq!(
-            next_step(71_000 + POLL_STRETCH_NS, Some(71_000)),
+            next_step(71_000 + POLL_STRETCH_NS, 71_000),
             WaitStep::Sleep(ms)
         );
     }

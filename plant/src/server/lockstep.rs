@@ -3,7 +3,7 @@
 //! controller is told by liveness (its node died or its command port closed), not by wall
 //! time; a wall-clock stall limit applies only when asked for (`serve --stall-timeout-ms`).
 
-use super::answer_poll::{next_step, AnswerForecast, WaitStep};
+use super::answer_poll::{next_step, AnswerForecast, WaitStep, EVENT_SLEEP};
 use super::link::{Link, LoopError};
 use super::WaitKind;
 use crate::rt::monotonic_ns;
@@ -179,10 +179,16 @@ pub fn run(
             }
             match (o.wait, orphan_deadline) {
                 (WaitKind::Spin, _) | (WaitKind::Event, Some(_)) => std::hint::spin_loop(),
-                (WaitKind::Event, None) => match next_step(monotonic_ns(), poll_from) {
-                    WaitStep::Sleep(d) => l.ports.wait_command_event(d)?,
-                    WaitStep::Poll => std::thread::yield_now(),
-                },
+                (WaitKind::Event, None) => {
+                    // The clock is read only when polling is on.
+                    let step = poll_from.map_or(WaitStep::Sleep(EVENT_SLEEP), |from| {
+                        next_step(monotonic_ns(), from)
+                    });
+                    match step {
+                        WaitStep::Sleep(d) => l.ports.wait_command_event(d)?,
+                        WaitStep::Poll => std::thread::yield_now(),
+                    }
+                }
             }
         }
         let now = monotonic_ns();

@@ -142,14 +142,14 @@ pub fn serve(
     if let Some(m) = opts.poll_margin {
         if opts.clock != ClockKind::Lockstep || opts.wait != WaitKind::Event {
             return Err(ServeError::Options(
-                "a poll margin applies to --clock lockstep --wait event only (realtime: \
-                 --spin-margin-us; --wait spin polls all the time)"
+                "a poll margin (serve --poll-margin-us) applies to --clock lockstep --wait event \
+                 only (realtime: --spin-margin-us; --wait spin polls all the time)"
                     .into(),
             ));
         }
         if m > Duration::from_secs(1) {
             return Err(ServeError::Options(format!(
-                "poll margin = {} µs is invalid: expected 0 to 1e6 µs",
+                "poll margin = {} µs is invalid: expected a time from 0 to 1e6 µs",
                 m.as_secs_f64() * 1e6
             )));
         }
