@@ -334,8 +334,11 @@ impl<S: PollableService> PlantConnection<S> {
                 }
                 other => transport("creating the info subscriber", boxed(other)),
             })?;
+        // A buffer of one with the service's safe overflow holds only the newest state: one
+        // receive takes it, with no second look for a newer one on the round trip.
         let state = state_service
             .subscriber_builder()
+            .buffer_size(1)
             .create()
             .map_err(|e| match e {
                 SubscriberCreateError::ExceedsMaxSupportedSubscribers => {
@@ -415,21 +418,16 @@ impl<S: PollableService> PlantConnection<S> {
         self.wait
     }
 
-    /// The newest state received since the last call, if any (older buffered ones are skipped).
+    /// The newest state received since the last call, if any (older ones are not kept: the
+    /// subscriber's buffer holds one state, the newest overwrites it).
     pub fn try_receive(&self) -> Result<Option<PlantState>, ReceiveError> {
-        let mut newest = None;
-        loop {
-            match self.state.receive() {
-                Ok(Some(sample)) => newest = Some(*sample),
-                Ok(None) => return Ok(newest),
-                Err(e) => {
-                    return Err(ReceiveError::Transport {
-                        instance: self.instance.clone(),
-                        what: "receiving a state",
-                        source: boxed(e),
-                    })
-                }
-            }
+        match self.state.receive() {
+            Ok(sample) => Ok(sample.map(|s| *s)),
+            Err(e) => Err(ReceiveError::Transport {
+                instance: self.instance.clone(),
+                what: "receiving a state",
+                source: boxed(e),
+            }),
         }
     }
 
