@@ -346,6 +346,50 @@ fn the_bridge_restarts_under_a_live_plant_and_reattaches_to_a_restarted_plant() 
     assert_eq!(bc["connects_accepted"], 2, "{bc}");
 }
 
+/// A plant SIGKILLed while states flow through the bridge: the bridge, which looks at the
+/// plant's liveness only once its states stop, sees it gone and releases the remote controller
+/// (whose own state timeout is far longer), then serves the next plant on the instance.
+#[test]
+fn a_plant_killed_mid_run_is_seen_gone_by_the_bridge_which_serves_the_next_one() {
+    let mut inst = Instance::new("remote-plant-kill");
+    let ep = loopback_endpoint();
+    let plant = inst.spawn_plant(&[]);
+    let bridge = inst.spawn_bridge(&ep, &[]);
+    let ctrl = inst.spawn_controller(
+        "dol-controller",
+        &[&remote(&ep)[..], &["--state-timeout-ms", "120000"]].concat(),
+    );
+    let obs = inst.observer(LONG);
+    wait_for_state(&obs, LONG, |s| s.period_index > 300 && running(s)).expect("running");
+    drop(obs);
+    inst.kill(plant);
+    let c = inst.wait(ctrl, LONG);
+    assert!(
+        !c.status.success(),
+        "the remote controller sees the plant gone"
+    );
+    assert!(
+        // The bridge's RELEASE_PLANT_GONE.
+        stderr(&c).contains("the plant went away"),
+        "released by the bridge, not by its own timeout: {}",
+        stderr(&c)
+    );
+
+    let plant = inst.spawn_plant(&["--duration", "0.2"]);
+    let ctrl = inst.spawn_controller("dol-controller", &remote(&ep));
+    let c = inst.wait(ctrl, LONG);
+    assert!(c.status.success(), "controller: {}", stderr(&c));
+    let p = inst.wait(plant, LONG);
+    assert!(p.status.success(), "plant: {}", stderr(&p));
+    assert!(stdout(&p).contains("2000 on time"), "plant: {}", stdout(&p));
+    inst.terminate(bridge);
+    let b = inst.wait(bridge, LONG);
+    assert!(b.status.success(), "bridge: {}", stderr(&b));
+    let bc = bridge_counters(&b);
+    assert_eq!(bc["plant_attaches"], 2, "{bc}");
+    assert_eq!(bc["connects_accepted"], 2, "{bc}");
+}
+
 #[test]
 fn a_controller_in_its_own_network_namespace_runs_lockstep_bit_for_bit_over_a_veth_pair() {
     // The bridge in one namespace, the controller in another, joined only by a veth pair; the

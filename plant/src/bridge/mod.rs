@@ -91,6 +91,8 @@ pub(crate) const RELEASE_PLANT_GONE: &str = "the plant went away";
 struct Attached {
     observer: Arc<Observer>,
     checked_at: Instant,
+    /// States taken for Zenoh at the last check ([`StatePath::seq`]).
+    seq_at_check: u64,
 }
 
 /// The Zenoh side: declared once for the whole run.
@@ -104,7 +106,10 @@ struct Zenoh {
     session: Session,
 }
 
-/// How often the plant's liveness is looked at.
+/// How often the plant's liveness is looked at, while it sends no states: a plant whose states
+/// keep coming is alive, and the look (listing the instance's nodes, 0.4-0.7 ms of CPU on this
+/// machine) would stall round trips sharing the core with it. A killed plant is seen gone
+/// within two of these.
 const PLANT_CHECK: Duration = Duration::from_millis(100);
 
 /// The longest sleep of the loop (on the plant's state event, or while the callback forwards
@@ -284,6 +289,7 @@ impl Bridge<'_> {
                 self.plant = self.states.observer().map(|observer| Attached {
                     observer,
                     checked_at: Instant::now(),
+                    seq_at_check: self.states.seq(),
                 });
                 self.path.set_attached(true);
                 Ok(())
@@ -392,6 +398,12 @@ impl Bridge<'_> {
             return;
         }
         p.checked_at = Instant::now();
+        let seq = self.states.seq();
+        if seq != p.seq_at_check {
+            // States came since the last look: the plant was there within the last period.
+            p.seq_at_check = seq;
+            return;
+        }
         if !p.observer.plant_alive() {
             self.detach("the plant went away");
         }
