@@ -74,8 +74,10 @@ pub struct PlantConnection<S: Service = Ipc> {
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, PlantState, ()>,
     state_event: Listener<S>,
     command: Option<(Publisher<S, ControllerCommand, ()>, Notifier<S>)>,
-    // Declared last: ports are dropped before the node.
+    // Ports are dropped before the node, the node before `_leave`, which then removes the
+    // instance's files if this was the last node on it (isolation::leave).
     node: Node<S>,
+    _leave: isolation::Leave,
 }
 
 /// The iceoryx2 service name of one of the contract's names.
@@ -400,6 +402,7 @@ impl<S: PollableService> PlantConnection<S> {
             state_event,
             command,
             node,
+            _leave: isolation::Leave::client(opts.root_path.as_deref(), instance),
         })
     }
 

@@ -99,6 +99,8 @@ pub struct PlantControl {
     instance: String,
     client: Client<Ipc, ControlRequest, (), ControlResponse, ()>,
     _node: Node<Ipc>,
+    // After the node: the last one out removes the instance's files (isolation::leave).
+    _leave: isolation::Leave,
 }
 
 impl PlantControl {
@@ -147,6 +149,7 @@ impl PlantControl {
             instance: inst,
             client,
             _node: node,
+            _leave: isolation::Leave::client(root, instance),
         })
     }
 

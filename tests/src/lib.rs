@@ -192,6 +192,18 @@ impl Instance {
         os::kill(pid, sig).unwrap_or_else(|e| panic!("kill({pid}, {sig}): {e}"));
     }
 
+    /// Wait for a child that must succeed within `timeout`; panics with its output otherwise.
+    pub fn wait_success(&mut self, k: usize, timeout: Duration, what: &str) -> Output {
+        let out = self.wait(k, timeout);
+        assert!(
+            out.status.success(),
+            "{what} failed:\nstdout:\n{}\nstderr:\n{}",
+            stdout(&out),
+            stderr(&out)
+        );
+        out
+    }
+
     /// Wait for a child to end within `timeout` and take its output; kills it on timeout.
     pub fn wait(&mut self, k: usize, timeout: Duration) -> Output {
         let start = Instant::now();

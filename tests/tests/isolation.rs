@@ -49,14 +49,7 @@ fn expect_refused(inst: &mut Instance, k: usize, what: &str, expect: &[&str]) ->
 
 /// Wait for a child that must succeed.
 fn expect_success(inst: &mut Instance, k: usize, what: &str) -> std::process::Output {
-    let out = inst.wait(k, BOUND);
-    assert!(
-        out.status.success(),
-        "{what} failed:\nstdout:\n{}\nstderr:\n{}",
-        stdout(&out),
-        stderr(&out)
-    );
-    out
+    inst.wait_success(k, BOUND, what)
 }
 
 /// A lockstep plant of 0.3 s and a direct-on-line controller both run to their end.
@@ -74,6 +67,17 @@ fn shm_files(name: &str, suffix: &str) -> Vec<PathBuf> {
         .filter(|f| f.ends_with(suffix))
         .map(|f| Path::new("/dev/shm").join(f))
         .collect()
+}
+
+/// The instance's node counter (`*global_mgmt`) and directories as a client that created a
+/// bare node leaves them (a clean run of plant and SDK clients removes both): a node created
+/// and dropped in this process.
+fn node_counter(name: &str) -> PathBuf {
+    let config = crane_controller_sdk::wire::instance_config(name).expect("instance config");
+    drop(crane_controller_sdk::isolation::create_node(name, &config).expect("a node"));
+    let global = shm_files(name, ".global_mgmt");
+    assert_eq!(global.len(), 1, "one node-counter segment");
+    global[0].clone()
 }
 
 fn garble(path: &Path) {
@@ -144,9 +148,7 @@ fn a_squatter_with_loose_qos_gets_no_plant_and_no_second_controller() {
 fn empty_and_garbled_segments_never_hang() {
     let mut inst = Instance::new("iso-segments");
     plant_and_controller_run(&mut inst, "first run");
-    let global = shm_files(&inst.name, ".global_mgmt");
-    assert_eq!(global.len(), 1, "one node-counter segment");
-    let global = &global[0];
+    let global = &node_counter(&inst.name);
 
     // An empty node-counter segment (a crash while creating it, or another user truncating
     // it: it is world-writable) made every node creation wait forever.
@@ -161,7 +163,7 @@ fn empty_and_garbled_segments_never_hang() {
     plant_and_controller_run(&mut inst, "empty node counter");
 
     // A garbled node-counter segment.
-    garble(global);
+    garble(&node_counter(&inst.name));
     plant_and_controller_run(&mut inst, "garbled node counter");
 
     // Empty, then garbled, service segments left by a killed plant.
@@ -320,9 +322,9 @@ fn another_users_root_path_and_shared_memory_are_refused() {
 
     // The other user truncates our world-writable node counter: we still start.
     plant_and_controller_run(&mut inst, "first run");
-    let global = shm_files(&name, ".global_mgmt");
+    let global = node_counter(&name);
     let mut truncate = user.program("truncate");
-    truncate.args(["-s", "0"]).args(&global);
+    truncate.args(["-s", "0"]).arg(&global);
     let k = inst.spawn("truncate", truncate);
     expect_success(&mut inst, k, "truncate as the other user");
     plant_and_controller_run(&mut inst, "node counter truncated by another user");

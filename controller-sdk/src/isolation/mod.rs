@@ -1,12 +1,18 @@
 //! Guards of an instance against other users, corrupt leftovers and hangs, shared by the plant
 //! and every client: the root directory must be this user's own and private, the instance's
 //! shared-memory files must be this user's, empty segments left by a crash are removed, and
-//! opening is first tried on a helper thread with a deadline ([`probe`]).
+//! opening is first tried on a helper thread with a deadline ([`probe`]). The instance lock
+//! ([`InstanceLock`]) keeps a second plant out, and the last one out of a cleanly ended
+//! instance removes its files ([`leave`]).
 
+mod leave;
+mod lock;
 mod probe;
 pub mod qos;
 
 pub use crate::connection::clean_dead_nodes;
+pub use leave::{leave, remove_unused, Leave};
+pub use lock::{lock_path, InstanceLock, LockError, LOCK_ATTEMPTS};
 pub use probe::probe;
 
 use crate::clock::effective_uid;

@@ -10,7 +10,7 @@
 
 use crane_controller_sdk::error::TransportError;
 use crane_controller_sdk::isolation::qos::{self, QosMismatch};
-use crane_controller_sdk::isolation::{self, InstanceCheckError};
+use crane_controller_sdk::isolation::{self, InstanceCheckError, InstanceLock, Leave};
 use crane_controller_sdk::wire::{
     self, qos as contract, service_name, ControlRequest, ControlResponse, ControllerCommand,
     PlantInfo, PlantState,
@@ -23,9 +23,8 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::PortFactory;
-use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 mod failure;
 
@@ -126,9 +125,11 @@ pub struct PlantPorts {
     command_event: Listener<Ipc>,
     info: Publisher<Ipc, PlantInfo, ()>,
     control: Server<Ipc, ControlRequest, (), ControlResponse, ()>,
-    // Ports drop before the node, the node before the instance lock.
+    // Ports drop before the node, the node before the instance lock: with the node gone,
+    // the plant removes the instance's files if it is the last one out, then unlinks and
+    // releases the lock.
     node: Node<Ipc>,
-    _lock: File,
+    _leave: Leave,
 }
 
 fn name(n: &str) -> ServiceName {
@@ -160,25 +161,29 @@ fn boxed(e: impl std::error::Error + Send + Sync + 'static) -> TransportError {
     Box::new(e)
 }
 
+/// How long a start waits for the instance lock before the instance counts as served by
+/// another plant: the last client out of an instance holds it for the few milliseconds it takes
+/// to remove the instance's files ([`isolation::leave`]).
+pub const LOCK_WAIT: Duration = Duration::from_millis(500);
+
 /// Take `<root>/<instance>.lock` (in the checked, private root directory) for the plant's
-/// lifetime; `Ok(None)` when another plant holds it.
-fn take_lock(root: &Path, instance: &str) -> Result<Option<File>, PortsError> {
-    let path = root.join(format!("{instance}.lock"));
-    let lock_err = |source| PortsError::Lock {
-        instance: instance.to_string(),
-        path: path.clone(),
-        source,
-    };
-    let file = std::fs::OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .write(true)
-        .open(&path)
-        .map_err(lock_err)?;
-    match file.try_lock() {
-        Ok(()) => Ok(Some(file)),
-        Err(std::fs::TryLockError::WouldBlock) => Ok(None),
-        Err(std::fs::TryLockError::Error(e)) => Err(lock_err(e)),
+/// lifetime, waiting at most [`LOCK_WAIT`]; `Ok(None)` when another plant holds it.
+fn take_lock(root: &Path, instance: &str) -> Result<Option<InstanceLock>, PortsError> {
+    let path = isolation::lock_path(root, instance);
+    let deadline = Instant::now() + LOCK_WAIT;
+    loop {
+        match InstanceLock::try_take(&path) {
+            Ok(Some(lock)) => return Ok(Some(lock)),
+            Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(5)),
+            Ok(None) => return Ok(None),
+            Err(e) => {
+                return Err(PortsError::Lock {
+                    instance: instance.to_string(),
+                    path: e.path,
+                    source: e.source,
+                })
+            }
+        }
     }
 }
 
@@ -254,6 +259,10 @@ impl PlantPorts {
             holders: isolation::describe_nodes(&isolation::live_nodes(config)),
         };
         let lock = take_lock(&wire::root_dir(root), instance)?.ok_or_else(|| already(&config))?;
+        // From here on a refused start leaves the instance as a clean exit does.
+        let leave = Leave::holding(lock, root, instance);
+        // The last client out may have removed the instance directory before we locked.
+        isolation::check_root(root, instance, true)?;
         for file in isolation::check_segments(instance)? {
             eprintln!("crane-plant: removed the empty shared-memory segment /dev/shm/{file}");
         }
@@ -393,7 +402,7 @@ impl PlantPorts {
             info: info_pub,
             control,
             node,
-            _lock: lock,
+            _leave: leave,
         };
         ports.publish_info(info)?;
         Ok(ports)

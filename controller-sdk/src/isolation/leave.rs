@@ -1,0 +1,129 @@
+//! The last one out of an instance removes what a clean run leaves: iceoryx2's node counter
+//! (`*global_mgmt`, 16 bytes) and the empty instance directory, then the lock file.
+//!
+//! Put a [`Leave`] after the node in a struct that owns a node of the instance (plant ports,
+//! a controller's connection): on drop, once the node is gone, it removes those files only
+//! while holding the instance lock and only when no node of any process (alive, dead or being
+//! created) is left on the instance. The plant already holds the lock; a client takes it
+//! without waiting and leaves everything as it is when a plant holds it.
+//!
+//! Why removing the node counter is safe then: iceoryx2 0.10 maps the segment only while it
+//! generates a node id (`UniqueSystemId::from_counter`: open or create, one `fetch_add`,
+//! unmap; it is created without ownership and never removed by iceoryx2), and the id is the
+//! process id, the counter and the creation time in seconds and nanoseconds. A node created
+//! at the same moment either mapped the old segment (it keeps the mapping, takes its number and
+//! goes on) or finds none and creates a new one that counts from 0 again; its id stays unique
+//! because of the process id and the time. Only empty directories are removed (`rmdir`, never
+//! recursively): a node or service that has any file below the instance directory keeps it,
+//! and then the counter stays too. A node being created that made its directory just before it
+//! was removed fails with a node-creation error (iceoryx2 creates missing directories itself,
+//! so only that instant is affected); the SDK's connect retries that until its timeout.
+
+use super::lock::{lock_path, InstanceLock};
+use crate::wire;
+use iceoryx2::config::Config;
+use iceoryx2::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// Whether any node (alive, dead, inaccessible) is listed on the instance; an unreadable list
+/// counts as in use.
+fn any_node(config: &Config) -> bool {
+    let mut any = false;
+    let listed = Node::<ipc::Service>::list(config, |_| {
+        any = true;
+        CallbackProgression::Stop
+    });
+    any || listed.is_err()
+}
+
+/// Remove `dir` and the directories below it when they hold no file; true when `dir` is gone.
+fn remove_empty_dirs(dir: &Path) -> bool {
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            if e.file_type().is_ok_and(|t| t.is_dir()) {
+                remove_empty_dirs(&e.path());
+            }
+        }
+    }
+    match std::fs::remove_dir(dir) {
+        Ok(()) => true,
+        Err(e) => e.kind() == std::io::ErrorKind::NotFound,
+    }
+}
+
+/// Holding the instance lock, with this process's own nodes of the instance dropped: when no
+/// node is left, remove the empty instance directory and then the node counter. Returns
+/// whether the instance is gone (false: something still uses it, everything was left).
+pub fn remove_unused(root: Option<&Path>, instance: &str, _held: &InstanceLock) -> bool {
+    let Ok(config) = wire::instance_config_in(root, instance) else {
+        return false;
+    };
+    super::clean_dead_nodes(&config);
+    if any_node(&config) {
+        return false;
+    }
+    if !remove_empty_dirs(Path::new(&wire::instance_root_in(root, instance))) {
+        return false;
+    }
+    for s in super::segments(instance) {
+        if s.file.ends_with(".global_mgmt") {
+            let _ = std::fs::remove_file(Path::new("/dev/shm").join(&s.file));
+        }
+    }
+    true
+}
+
+/// Leave the instance as the last one out: see the module documentation. `held` is the
+/// instance lock when this process holds it (the plant); else it is taken here without
+/// waiting, and a plant holding it means the instance is in use.
+pub fn leave(root: Option<&Path>, instance: &str, held: Option<InstanceLock>) {
+    let lock = match held {
+        Some(lock) => lock,
+        None => {
+            let dir = wire::instance_root_in(root, instance);
+            let in_use = || wire::instance_config_in(root, instance).map_or(true, |c| any_node(&c));
+            // Cheap checks first: nothing to remove, or somebody is still there.
+            if !Path::new(&dir).exists() || in_use() {
+                return;
+            }
+            match InstanceLock::try_take(&lock_path(&wire::root_dir(root), instance)) {
+                Ok(Some(lock)) => lock,
+                _ => return,
+            }
+        }
+    };
+    remove_unused(root, instance, &lock);
+    // Dropping the lock unlinks the lock file.
+}
+
+/// Leaves the instance when dropped ([`leave`]); declare it after the node it follows.
+#[derive(Debug)]
+pub struct Leave {
+    root: Option<PathBuf>,
+    instance: String,
+    lock: Option<InstanceLock>,
+}
+
+impl Leave {
+    /// A client's: takes the lock on drop if no plant holds it.
+    pub fn client(root: Option<&Path>, instance: &str) -> Self {
+        Self {
+            root: root.map(Path::to_path_buf),
+            instance: instance.to_string(),
+            lock: None,
+        }
+    }
+
+    /// The plant's: holds the instance lock until dropped.
+    pub fn holding(lock: InstanceLock, root: Option<&Path>, instance: &str) -> Self {
+        let mut leave = Self::client(root, instance);
+        leave.lock = Some(lock);
+        leave
+    }
+}
+
+impl Drop for Leave {
+    fn drop(&mut self) {
+        leave(self.root.as_deref(), &self.instance, self.lock.take());
+    }
+}

@@ -1,0 +1,163 @@
+//! A clean exit leaves nothing of an instance: no lock file, no shared memory (iceoryx2's
+//! `global_mgmt` node counter included), no instance directory; whoever leaves last removes
+//! them, and nothing is removed while another node still uses the instance. The instance lock,
+//! unlinked by its holder, still has exactly one holder at any time.
+
+use crane_controller_sdk::isolation::{lock_path, InstanceLock};
+use crane_controller_sdk::prelude::*;
+use crane_controller_sdk::wire;
+use crane_hil_tests::{instance_files, Instance};
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
+
+const BOUND: Duration = Duration::from_secs(30);
+
+fn lock_file(name: &str) -> std::path::PathBuf {
+    lock_path(&wire::root_dir(None), name)
+}
+
+/// Nothing of instance `name` is left: no shared memory, no instance directory, no lock file.
+fn assert_nothing_left(name: &str, what: &str) {
+    let (shm, root) = instance_files(name);
+    assert!(shm.is_empty(), "{what}: shared memory left: {shm:?}");
+    let dir = wire::instance_root(name);
+    assert!(
+        !Path::new(&dir).exists(),
+        "{what}: {dir} left, holding {root:?}"
+    );
+    let lock = lock_file(name);
+    assert!(!lock.exists(), "{what}: {} left", lock.display());
+}
+
+fn expect_success(inst: &mut Instance, k: usize, what: &str) {
+    inst.wait_success(k, BOUND, what);
+}
+
+#[test]
+fn a_clean_run_leaves_nothing_whoever_leaves_last() {
+    let mut inst = Instance::new("clean_run_leaves_nothing");
+    let name = inst.name.clone();
+
+    // The plant ends its run first; the controller sees it gone and is the last one out.
+    let plant = inst.spawn_plant(&["--duration", "0.3"]);
+    let ctrl = inst.spawn_controller("dol-controller", &["--connect-timeout-ms", "10000"]);
+    expect_success(&mut inst, ctrl, "controller (plant ends first)");
+    expect_success(&mut inst, plant, "plant (plant ends first)");
+    assert_nothing_left(&name, "plant ends first");
+
+    // The controller ends first; the plant, stopped by SIGTERM, is the last one out.
+    let plant = inst.spawn_plant(&[]);
+    let ctrl = inst.spawn_controller(
+        "echo-controller",
+        &["--periods", "500", "--connect-timeout-ms", "10000"],
+    );
+    expect_success(&mut inst, ctrl, "controller (controller ends first)");
+    assert!(inst.running(plant), "the plant serves until stopped");
+    inst.terminate(plant);
+    expect_success(&mut inst, plant, "plant on SIGTERM");
+    assert_nothing_left(&name, "controller ends first, plant stopped by SIGTERM");
+
+    // A SIGKILLed run leaves its files (lock file included); the next clean run removes them.
+    let plant = inst.spawn_plant(&[]);
+    let ctrl = inst.spawn_controller("echo-controller", &["--connect-timeout-ms", "10000"]);
+    let obs = inst.observer(BOUND);
+    crane_hil_tests::wait_for_state(&obs, BOUND, |s| s.timing.commands_on_time > 100)
+        .expect("the controller runs");
+    drop(obs);
+    inst.kill(plant);
+    inst.kill(ctrl);
+    let (shm, _) = instance_files(&name);
+    assert!(
+        shm.len() > 1 && lock_file(&name).exists(),
+        "a killed run leaves its files: {shm:?}"
+    );
+    let plant = inst.spawn_plant(&["--duration", "0.3"]);
+    let ctrl = inst.spawn_controller("dol-controller", &["--connect-timeout-ms", "10000"]);
+    expect_success(&mut inst, ctrl, "controller after a killed run");
+    expect_success(&mut inst, plant, "plant after a killed run");
+    assert_nothing_left(&name, "clean run after a killed one");
+}
+
+#[test]
+fn a_plant_that_ends_under_an_observer_leaves_the_instance_to_it() {
+    let mut inst = Instance::new("plant_ends_under_observer");
+    let name = inst.name.clone();
+    let plant = inst.spawn_plant(&["--duration", "0.5"]);
+    let obs = inst.observer(BOUND);
+    let ctrl = inst.spawn_controller("dol-controller", &["--connect-timeout-ms", "10000"]);
+    expect_success(&mut inst, ctrl, "controller");
+    expect_success(&mut inst, plant, "plant");
+
+    // The observer still works and sees the plant gone.
+    while obs
+        .try_receive()
+        .expect("the observer still receives")
+        .is_some()
+    {}
+    assert!(!obs.plant_alive(), "the observer sees the plant gone");
+    assert!(
+        matches!(
+            obs.receive(Duration::from_millis(100)),
+            Err(ReceiveError::PlantGone { .. })
+        ),
+        "no state after the plant's end"
+    );
+    // The plant's lock is gone, what the observer's node may use stays.
+    assert!(!lock_file(&name).exists(), "the plant unlinked its lock");
+    let (shm, root) = instance_files(&name);
+    assert!(
+        shm.iter().any(|f| f.ends_with(".global_mgmt")),
+        "the node counter stays while the observer lives: {shm:?}"
+    );
+    assert!(
+        Path::new(&wire::instance_root(&name)).exists() && !root.is_empty(),
+        "the instance directory stays while the observer lives"
+    );
+
+    // The observer is the last one out.
+    drop(obs);
+    assert_nothing_left(&name, "observer left last");
+}
+
+#[test]
+fn the_instance_lock_has_one_holder_at_any_time_while_holders_unlink_it() {
+    const THREADS: usize = 8;
+    const ROUNDS: usize = 20_000;
+    let inst = Instance::new("lock_race");
+    let path = inst.path("race.lock");
+    let holders = AtomicUsize::new(0);
+    let most = AtomicUsize::new(0);
+    let taken = AtomicUsize::new(0);
+    std::thread::scope(|s| {
+        for _ in 0..THREADS {
+            s.spawn(|| {
+                for _ in 0..ROUNDS {
+                    let Some(lock) = InstanceLock::try_take(&path).expect("lock") else {
+                        continue;
+                    };
+                    let now = holders.fetch_add(1, Ordering::SeqCst) + 1;
+                    most.fetch_max(now, Ordering::SeqCst);
+                    taken.fetch_add(1, Ordering::SeqCst);
+                    std::thread::yield_now();
+                    holders.fetch_sub(1, Ordering::SeqCst);
+                    drop(lock);
+                }
+            });
+        }
+    });
+    let taken = taken.into_inner();
+    assert_eq!(
+        most.into_inner(),
+        1,
+        "two holders at once ({taken} takes of {} attempts)",
+        THREADS * ROUNDS
+    );
+    assert!(taken > 0, "the lock was never taken");
+    assert!(!path.exists(), "the last holder unlinked the lock file");
+    // Nothing is left locked: the next one takes it at once.
+    let lock = InstanceLock::try_take(&path).expect("lock");
+    assert!(lock.is_some(), "free after the race");
+    drop(lock);
+    assert!(!path.exists(), "unlinked again");
+}
