@@ -195,6 +195,13 @@ impl<S: PollableService> PlantConnection<S> {
                 {
                     std::thread::sleep(Duration::from_millis(20));
                 }
+                // No plant came: a node this connect created found an instance that nobody
+                // uses any more (a plant that ended under an observer); the last one out
+                // removes its files.
+                Err(e @ ConnectError::PlantNotRunning { .. }) => {
+                    isolation::leave(root, instance, None);
+                    return Err(e);
+                }
                 other => return other,
             }
         }

@@ -123,6 +123,9 @@ impl PlantControl {
             what,
             source,
         };
+        // Declared before the node, so that it runs after the node is dropped, on a failure
+        // here too (no plant: the last one out removes the instance's files).
+        let leave = isolation::Leave::client(root, instance);
         let node = isolation::create_node(instance, &config)
             .map_err(|e| transport("creating the node", Box::new(e)))?;
         let service = node
@@ -149,7 +152,7 @@ impl PlantControl {
             instance: inst,
             client,
             _node: node,
-            _leave: isolation::Leave::client(root, instance),
+            _leave: leave,
         })
     }
 

@@ -3,7 +3,8 @@
 //! them, and nothing is removed while another node still uses the instance. The instance lock,
 //! unlinked by its holder, still has exactly one holder at any time.
 
-use crane_controller_sdk::isolation::{lock_path, InstanceLock};
+use crane_controller_sdk::fault_injection::{ControlError, PlantControl};
+use crane_controller_sdk::isolation::{self, lock_path, InstanceLock};
 use crane_controller_sdk::prelude::*;
 use crane_controller_sdk::wire;
 use crane_hil_tests::{instance_files, Instance};
@@ -118,6 +119,43 @@ fn a_plant_that_ends_under_an_observer_leaves_the_instance_to_it() {
     // The observer is the last one out.
     drop(obs);
     assert_nothing_left(&name, "observer left last");
+}
+
+/// What a client that created a bare iceoryx2 node leaves: the node counter and the
+/// directories (a node of this process, created and dropped).
+fn leave_a_bare_node(name: &str) {
+    isolation::check_root(None, name, true).expect("the instance's root");
+    let config = wire::instance_config(name).expect("instance config");
+    drop(isolation::create_node(name, &config).expect("a node"));
+    let (shm, root) = instance_files(name);
+    assert!(!shm.is_empty() && !root.is_empty(), "{shm:?} {root:?}");
+}
+
+#[test]
+fn a_client_that_finds_no_plant_removes_an_instance_nobody_uses() {
+    let inst = Instance::new("no_plant_leftovers");
+    let name = inst.name.clone();
+    leave_a_bare_node(&name);
+    let opts = ConnectOptions {
+        role: Role::Observer,
+        connect_timeout: Duration::from_millis(300),
+        root_path: None,
+    };
+    let r = PlantConnection::connect(&name, &opts);
+    assert!(
+        matches!(r, Err(ConnectError::PlantNotRunning { .. })),
+        "no plant: {:?}",
+        r.err()
+    );
+    assert_nothing_left(&name, "a connect that found no plant");
+    leave_a_bare_node(&name);
+    let r = PlantControl::connect(&name);
+    assert!(
+        matches!(r, Err(ControlError::PlantNotRunning { .. })),
+        "no plant: {:?}",
+        r.err()
+    );
+    assert_nothing_left(&name, "a control client that found no plant");
 }
 
 #[test]
