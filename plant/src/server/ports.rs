@@ -6,7 +6,10 @@
 //! crashed runs, possibly corrupt) are removed; opening is first tried on a helper thread with a
 //! deadline; and every service must have exactly the contract's QoS ([`wire::qos`]): a service
 //! somebody else created first with other settings (open only checks minimums) is refused, with
-//! the live processes named. A refused start never touches those services.
+//! the live processes named. A refused start never touches those services. On drop (a clean
+//! exit, or a refused start) the ports go first, then the node, then the plant, still holding
+//! the lock, removes the instance's directory and node counter if no other node is left on it,
+//! and unlinks and releases the lock ([`isolation::leave`]).
 
 use crane_controller_sdk::error::TransportError;
 use crane_controller_sdk::isolation::qos::{self, QosMismatch};
