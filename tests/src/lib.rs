@@ -327,6 +327,15 @@ impl Drop for Instance {
             let _ = child.wait();
         }
         let _ = crane_controller_sdk::wire::remove_instance_files(&self.name);
+        // A killed plant's lock file too, unless a plant (of this process) still holds it:
+        // taken and dropped, it is unlinked.
+        let lock = crane_controller_sdk::isolation::lock_path(
+            &crane_controller_sdk::wire::root_dir(None),
+            &self.name,
+        );
+        drop(crane_controller_sdk::isolation::InstanceLock::try_take(
+            &lock,
+        ));
         let _ = std::fs::remove_dir_all(&self.dir);
     }
 }
