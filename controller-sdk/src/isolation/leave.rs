@@ -3,9 +3,11 @@
 //!
 //! Put a [`Leave`] after the node in a struct that owns a node of the instance (plant ports,
 //! a controller's connection): on drop, once the node is gone, it removes those files only
-//! while holding the instance lock and only when no node of any process (alive, dead or being
-//! created) is left on the instance. The plant already holds the lock; a client takes it
-//! without waiting and leaves everything as it is when a plant holds it.
+//! while holding the instance lock, only when iceoryx2 lists no node of any process (alive,
+//! dead, inaccessible) on the instance, and only when nothing but empty directories is left
+//! below the instance directory (a node being created has its files there before it is
+//! listed). The plant already holds the lock; a client takes it without waiting and leaves
+//! everything as it is when a plant holds it.
 //!
 //! Why removing the node counter is safe then: iceoryx2 0.10 maps the segment only while it
 //! generates a node id (`UniqueSystemId::from_counter`: open or create, one `fetch_add`,
