@@ -159,6 +159,50 @@ fn a_client_that_finds_no_plant_removes_an_instance_nobody_uses() {
 }
 
 #[test]
+fn nodes_created_while_the_last_one_out_cleans_up_get_unique_ids_and_never_hang() {
+    const NODES: usize = 2000;
+    let inst = Instance::new("leave_vs_create");
+    let name = inst.name.clone();
+    let config = wire::instance_config(&name).expect("instance config");
+    leave_a_bare_node(&name);
+    let done = std::sync::atomic::AtomicBool::new(false);
+    let (mut failed, mut twice, mut ids) = (0, 0, std::collections::HashSet::new());
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            while !done.load(Ordering::SeqCst) {
+                isolation::leave(None, &name, None);
+            }
+        });
+        // Counted, not asserted, in here: the cleaning thread stops only when `done` is set.
+        for _ in 0..NODES {
+            // The instance directory may just have been removed: the node recreates it.
+            match isolation::create_node(&name, &config) {
+                Ok(node) => {
+                    if !ids.insert(node.id().value()) {
+                        twice += 1;
+                    }
+                }
+                // iceoryx2 creating a directory the cleanup removed at that instant, three
+                // times over (create_node tries an InternalError again).
+                Err(_) => failed += 1,
+            }
+        }
+        done.store(true, Ordering::SeqCst);
+    });
+    eprintln!(
+        "{} nodes created, {failed} failed while the instance was cleaned",
+        ids.len()
+    );
+    assert_eq!(twice, 0, "node ids that came twice");
+    assert!(
+        failed <= NODES / 100,
+        "{failed} of {NODES} node creations failed"
+    );
+    isolation::leave(None, &name, None);
+    assert_nothing_left(&name, "after the last node");
+}
+
+#[test]
 fn the_instance_lock_has_one_holder_at_any_time_while_holders_unlink_it() {
     const THREADS: usize = 8;
     const ROUNDS: usize = 20_000;

@@ -17,9 +17,12 @@
 //! goes on) or finds none and creates a new one that counts from 0 again; its id stays unique
 //! because of the process id and the time. Only empty directories are removed (`rmdir`, never
 //! recursively): a node or service that has any file below the instance directory keeps it,
-//! and then the counter stays too. A node being created that made its directory just before it
-//! was removed fails with a node-creation error (iceoryx2 creates missing directories itself,
-//! so only that instant is affected); the SDK's connect retries that until its timeout.
+//! and then the counter stays too. iceoryx2 creates missing directories itself (`mkdir` level
+//! by level after checking each), so a node being created whose parent directory is removed
+//! between that check and its `mkdir` fails with `InternalError`: [`super::create_node`] tries
+//! that again (a cleanup in a tight loop against 2000 node creations: 34 to 195 failed at the
+//! first attempt in 5 runs, none after three attempts in 4 runs), and the SDK's connect
+//! retries node creation until its timeout.
 
 use super::lock::{lock_path, InstanceLock};
 use crate::wire;

@@ -276,9 +276,15 @@ pub fn check_segments(instance: &str) -> Result<Vec<String>, InstanceCheckError>
     Ok(removed)
 }
 
+/// How often a node creation that failed with `InternalError` is tried again: the last one out
+/// of the instance ([`leave`]) may have removed an empty directory between iceoryx2's check
+/// for it and its `mkdir` below it.
+const CREATE_ATTEMPTS: usize = 3;
+
 /// Create a node on the instance. A node-counter segment (`*global_mgmt`) that iceoryx2 cannot
 /// read (garbled by a crash or another process) is removed and the creation tried once more: it
-/// only numbers nodes, and processes that have it mapped keep their mapping.
+/// only numbers nodes, and processes that have it mapped keep their mapping. An `InternalError`
+/// is tried again up to [`CREATE_ATTEMPTS`] times in all (a directory removed meanwhile).
 pub fn create_node(
     instance: &str,
     config: &Config,
@@ -292,10 +298,20 @@ pub fn create_node_of<S: iceoryx2::service::Service>(
     config: &Config,
 ) -> Result<Node<S>, NodeCreationFailure> {
     let create = || {
-        NodeBuilder::new()
-            .config(config)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<S>()
+        let attempt = || {
+            NodeBuilder::new()
+                .config(config)
+                .signal_handling_mode(SignalHandlingMode::Disabled)
+                .create::<S>()
+        };
+        let mut result = attempt();
+        for _ in 1..CREATE_ATTEMPTS {
+            if !matches!(result, Err(NodeCreationFailure::InternalError)) {
+                break;
+            }
+            result = attempt();
+        }
+        result
     };
     match create() {
         Err(NodeCreationFailure::UnableToGenerateUniqueNodeId) => {
