@@ -203,6 +203,34 @@ fn nodes_created_while_the_last_one_out_cleans_up_get_unique_ids_and_never_hang(
 }
 
 #[test]
+fn a_plant_waits_for_a_leaving_client_and_a_second_plant_is_still_refused() {
+    let mut inst = Instance::new("plant_waits_for_lock");
+    let name = inst.name.clone();
+    // The test process holds the lock as a last client out does while it cleans up.
+    isolation::check_root(None, &name, true).expect("the instance's root");
+    let lock = InstanceLock::try_take(&lock_file(&name))
+        .expect("lock")
+        .expect("free");
+    let plant = inst.spawn_plant(&["--duration", "0.5"]);
+    std::thread::sleep(Duration::from_millis(200));
+    drop(lock);
+    let obs = inst.observer(BOUND);
+    // A second plant while the first serves: refused, naming the instance.
+    let second = inst.spawn_plant(&["--duration", "0.5"]);
+    let out = inst.wait(second, BOUND);
+    let err = crane_hil_tests::stderr(&out);
+    assert!(
+        !out.status.success() && err.contains("already served by another running plant"),
+        "the second plant: {err}"
+    );
+    drop(obs);
+    let ctrl = inst.spawn_controller("dol-controller", &["--connect-timeout-ms", "10000"]);
+    expect_success(&mut inst, ctrl, "controller");
+    expect_success(&mut inst, plant, "the plant that waited for the lock");
+    assert_nothing_left(&name, "after the plant that waited");
+}
+
+#[test]
 fn the_instance_lock_has_one_holder_at_any_time_while_holders_unlink_it() {
     const THREADS: usize = 8;
     const ROUNDS: usize = 20_000;
