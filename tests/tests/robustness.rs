@@ -944,9 +944,11 @@ fn stale_shared_memory_of_a_crashed_run_never_blocks_the_next_start() {
         assert_eq!(r["steps"], 10_000, "{round}");
         assert_eq!(r["counters"]["commands_on_time"], 5000, "{round}");
         assert_finite_energy(&r);
-        // Nothing of the crashed run (nor of the clean one) is left: only iceoryx2's
-        // global_mgmt segment and the empty directories.
+        // Nothing of the crashed run (nor of the clean one) is left: the last one out of the
+        // clean run removed the node counter and the instance directory too, unless an
+        // orphaned event socket (below) keeps the directory, and with it the counter.
         let (shm_after, root_after) = instance_files(&inst.name);
+        let dir = crane_controller_sdk::wire::instance_root(&inst.name);
         assert!(
             shm_after.iter().all(|f| f.ends_with("global_mgmt")),
             "{round}: shared memory left: {shm_after:?}"
@@ -958,6 +960,12 @@ fn stale_shared_memory_of_a_crashed_run_never_blocks_the_next_start() {
                 .all(|f| std::path::Path::new(f).is_dir() || orphan(f)),
             "{round}: static files left: {root_after:?}"
         );
+        if !root_after.iter().any(orphan) {
+            assert!(
+                shm_after.is_empty() && !std::path::Path::new(&dir).exists(),
+                "{round}: left after the clean run: {shm_after:?} {root_after:?}"
+            );
+        }
         if root_after.iter().any(orphan) {
             // On a loaded machine a process can die between creating an event socket and
             // registering it; no dead-node cleanup sees such a socket. The next plant start
