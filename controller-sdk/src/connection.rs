@@ -74,8 +74,10 @@ pub struct PlantConnection<S: Service = Ipc> {
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, PlantState, ()>,
     state_event: Listener<S>,
     command: Option<(Publisher<S, ControllerCommand, ()>, Notifier<S>)>,
-    // Declared last: ports are dropped before the node.
+    // Ports are dropped before the node, the node before `_leave`, which then removes the
+    // instance's files if this was the last node on it (isolation::leave).
     node: Node<S>,
+    _leave: isolation::Leave,
 }
 
 /// The iceoryx2 service name of one of the contract's names.
@@ -192,6 +194,13 @@ impl<S: PollableService> PlantConnection<S> {
                     if leftover_of_a_crash(source.as_ref()) && Instant::now() < deadline =>
                 {
                     std::thread::sleep(Duration::from_millis(20));
+                }
+                // No plant came: a node this connect created found an instance that nobody
+                // uses any more (a plant that ended under an observer); the last one out
+                // removes its files.
+                Err(e @ ConnectError::PlantNotRunning { .. }) => {
+                    isolation::leave(root, instance, None);
+                    return Err(e);
                 }
                 other => return other,
             }
@@ -400,6 +409,7 @@ impl<S: PollableService> PlantConnection<S> {
             state_event,
             command,
             node,
+            _leave: isolation::Leave::client(opts.root_path.as_deref(), instance),
         })
     }
 

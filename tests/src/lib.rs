@@ -192,6 +192,18 @@ impl Instance {
         os::kill(pid, sig).unwrap_or_else(|e| panic!("kill({pid}, {sig}): {e}"));
     }
 
+    /// Wait for a child that must succeed within `timeout`; panics with its output otherwise.
+    pub fn wait_success(&mut self, k: usize, timeout: Duration, what: &str) -> Output {
+        let out = self.wait(k, timeout);
+        assert!(
+            out.status.success(),
+            "{what} failed:\nstdout:\n{}\nstderr:\n{}",
+            stdout(&out),
+            stderr(&out)
+        );
+        out
+    }
+
     /// Wait for a child to end within `timeout` and take its output; kills it on timeout.
     pub fn wait(&mut self, k: usize, timeout: Duration) -> Output {
         let start = Instant::now();
@@ -315,6 +327,15 @@ impl Drop for Instance {
             let _ = child.wait();
         }
         let _ = crane_controller_sdk::wire::remove_instance_files(&self.name);
+        // A killed plant's lock file too, unless a plant (of this process) still holds it:
+        // taken and dropped, it is unlinked.
+        let lock = crane_controller_sdk::isolation::lock_path(
+            &crane_controller_sdk::wire::root_dir(None),
+            &self.name,
+        );
+        drop(crane_controller_sdk::isolation::InstanceLock::try_take(
+            &lock,
+        ));
         let _ = std::fs::remove_dir_all(&self.dir);
     }
 }
