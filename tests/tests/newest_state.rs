@@ -21,10 +21,17 @@ fn state(period: u64) -> PlantState {
 /// The plant's ports on a thread of their own (they deliver the history a connecting reader
 /// waits for only when they look for new connections): each request publishes the states of
 /// an inclusive range of period indices, then answers.
-fn plant_ports(instance: String) -> (mpsc::Sender<(u64, u64)>, mpsc::Receiver<()>) {
+/// Dropping the sender ends the thread; join it before the instance's files go.
+fn plant_ports(
+    instance: String,
+) -> (
+    mpsc::Sender<(u64, u64)>,
+    mpsc::Receiver<()>,
+    std::thread::JoinHandle<()>,
+) {
     let (requests, jobs) = mpsc::channel::<(u64, u64)>();
     let (done, answers) = mpsc::channel();
-    std::thread::spawn(move || {
+    let ports = std::thread::spawn(move || {
         let info = plant_info(
             &PlantParams::default(),
             clock_mode::REALTIME,
@@ -46,13 +53,13 @@ fn plant_ports(instance: String) -> (mpsc::Sender<(u64, u64)>, mpsc::Receiver<()
             }
         }
     });
-    (requests, answers)
+    (requests, answers, ports)
 }
 
 #[test]
 fn a_reader_that_fell_behind_gets_the_newest_state_and_then_nothing() {
     let mut inst = Instance::new("newest_state");
-    let (publish, published) = plant_ports(inst.name.clone());
+    let (publish, published, ports) = plant_ports(inst.name.clone());
     let controller = inst.connect(Role::Controller, Duration::from_secs(30));
     let observer = inst.observer(Duration::from_secs(30));
     // Nothing was published yet: no history either.
@@ -78,4 +85,6 @@ fn a_reader_that_fell_behind_gets_the_newest_state_and_then_nothing() {
             );
         }
     }
+    drop((controller, observer, publish));
+    ports.join().expect("the ports thread ends");
 }
