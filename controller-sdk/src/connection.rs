@@ -6,6 +6,7 @@ use crate::event_wait::PollableService;
 use crate::isolation::qos::{self, QosMismatch};
 use crate::isolation::{self, InstanceCheckError};
 use crate::wire::{self, service_name, ControllerCommand, PlantInfo, PlantState};
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::listener::{Listener, ListenerCreateError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
@@ -74,10 +75,24 @@ pub struct PlantConnection<S: Service = Ipc> {
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, PlantState, ()>,
     state_event: Listener<S>,
     command: Option<(Publisher<S, ControllerCommand, ()>, Notifier<S>)>,
+    /// The state publisher of the plant connected to (`None`: none was listed at connect).
+    plant_publisher: Option<UniquePublisherId>,
     // Ports are dropped before the node, the node before `_leave`, which then removes the
     // instance's files if this was the last node on it (isolation::leave).
     node: Node<S>,
     _leave: isolation::Leave,
+}
+
+/// The first state publisher listed on the service (the plant's: it has one slot).
+fn first_publisher<S: Service>(
+    service: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, PlantState, ()>,
+) -> Option<UniquePublisherId> {
+    let mut first = None;
+    service.dynamic_config().list_publishers(|p| {
+        first = Some(p.publisher_id);
+        CallbackProgression::Stop
+    });
+    first
 }
 
 /// The iceoryx2 service name of one of the contract's names.
@@ -383,6 +398,9 @@ impl<S: PollableService> PlantConnection<S> {
             }
             std::thread::sleep(Duration::from_micros(200));
         };
+        // The plant that published the information is the one this connection follows: its
+        // state publisher (the service has one slot).
+        let plant_publisher = first_publisher(&state_service);
         if info.protocol_version != wire::PROTOCOL_VERSION {
             return Err(ConnectError::ProtocolMismatch {
                 instance: inst,
@@ -408,6 +426,7 @@ impl<S: PollableService> PlantConnection<S> {
             state_service,
             state_event,
             command,
+            plant_publisher,
             node,
             _leave: isolation::Leave::client(opts.root_path.as_deref(), instance),
         })
@@ -520,11 +539,32 @@ impl<S: PollableService> PlantConnection<S> {
         Ok(())
     }
 
-    /// Whether the plant is still there: its state publisher's node is alive (dead nodes are
-    /// cleaned up first). Lists nodes: call it every few ms at most, not per sample.
+    /// Whether the plant connected to is still there: its state publisher's node is alive
+    /// (dead nodes are cleaned up first). Lists nodes: call it every few ms at most, not per
+    /// sample.
     pub fn plant_alive(&self) -> bool {
         clean_dead_nodes(self.node.config());
-        self.state_service.dynamic_config().number_of_publishers() > 0
+        self.plant_publisher_listed()
+    }
+
+    /// Whether the state publisher of the plant connected to is still listed on the service: a
+    /// look at the service's shared memory, no node listing (cheap enough for every period). A
+    /// plant that ended is no longer listed; one that was killed stays listed until its node is
+    /// cleaned up ([`Self::plant_alive`], or any process starting on the instance, such as the
+    /// next plant); a plant started since on the instance has a publisher of its own, so this
+    /// connection's plant is then not listed, although states still come.
+    pub fn plant_publisher_listed(&self) -> bool {
+        match self.plant_publisher {
+            Some(id) => {
+                let mut listed = false;
+                self.state_service.dynamic_config().list_publishers(|p| {
+                    listed |= p.publisher_id == id;
+                    CallbackProgression::Continue
+                });
+                listed
+            }
+            None => self.state_service.dynamic_config().number_of_publishers() > 0,
+        }
     }
 
     /// The iceoryx2 node (for advanced use).

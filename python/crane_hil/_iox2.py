@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import time
 from typing import Any, TypeVar
 
 try:
@@ -34,14 +35,27 @@ def copy_payload(t: type[T], sample: Any) -> T:
     return v
 
 
+# A node creation can fail with InternalError while the last process out of the instance
+# removes its empty directories (docs/protocol.md, "What a run leaves behind"): tried again,
+# 1 ms apart, as the Rust SDK does.
+_CREATE_ATTEMPTS = 5
+
+
 def create_node(config: Any) -> Any:
     """An ipc node with the instance config, without iceoryx2's own signal handling."""
-    return (
-        iox2.NodeBuilder.new()
-        .config(config)
-        .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
-        .create(iox2.ServiceType.Ipc)
-    )
+    for attempt in range(_CREATE_ATTEMPTS):
+        try:
+            return (
+                iox2.NodeBuilder.new()
+                .config(config)
+                .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+                .create(iox2.ServiceType.Ipc)
+            )
+        except iox2.NodeCreationFailure as e:
+            if "InternalError" not in str(e) or attempt + 1 == _CREATE_ATTEMPTS:
+                raise
+            time.sleep(0.001)
+    raise AssertionError("unreachable")
 
 
 class Closing:

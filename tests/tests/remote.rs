@@ -346,12 +346,12 @@ fn the_bridge_restarts_under_a_live_plant_and_reattaches_to_a_restarted_plant() 
     assert_eq!(bc["connects_accepted"], 2, "{bc}");
 }
 
-/// A plant SIGKILLed while states flow through the bridge: the bridge, which looks at the
-/// plant's liveness only once its states stop, sees it gone and releases the remote controller
-/// (whose own state timeout is far longer), then serves the next plant on the instance.
-#[test]
-fn a_plant_killed_mid_run_is_seen_gone_by_the_bridge_which_serves_the_next_one() {
-    let mut inst = Instance::new("remote-plant-kill");
+/// A plant SIGKILLed while states flow through the bridge: the bridge, which lists nodes only
+/// once the states stop, sees it gone and releases the remote controller (whose own state
+/// timeout is far longer), then serves the next plant on the instance; also when the next
+/// plant starts at once and its states keep coming (`replace_at_once`).
+fn a_plant_killed_mid_run_is_seen_gone(replace_at_once: bool) {
+    let mut inst = Instance::new(&format!("remote-plant-kill-{replace_at_once}"));
     let ep = loopback_endpoint();
     let plant = inst.spawn_plant(&[]);
     let bridge = inst.spawn_bridge(&ep, &[]);
@@ -363,6 +363,9 @@ fn a_plant_killed_mid_run_is_seen_gone_by_the_bridge_which_serves_the_next_one()
     wait_for_state(&obs, LONG, |s| s.period_index > 300 && running(s)).expect("running");
     drop(obs);
     inst.kill(plant);
+    // Replaced at once (the next plant's start cleans the killed one's node): its states come
+    // through the bridge's observer as the old plant's did, from another publisher.
+    let next = replace_at_once.then(|| inst.spawn_plant(&["--duration", "0.2"]));
     let c = inst.wait(ctrl, LONG);
     assert!(
         !c.status.success(),
@@ -375,7 +378,7 @@ fn a_plant_killed_mid_run_is_seen_gone_by_the_bridge_which_serves_the_next_one()
         stderr(&c)
     );
 
-    let plant = inst.spawn_plant(&["--duration", "0.2"]);
+    let plant = next.unwrap_or_else(|| inst.spawn_plant(&["--duration", "0.2"]));
     let ctrl = inst.spawn_controller("dol-controller", &remote(&ep));
     let c = inst.wait(ctrl, LONG);
     assert!(c.status.success(), "controller: {}", stderr(&c));
@@ -388,6 +391,16 @@ fn a_plant_killed_mid_run_is_seen_gone_by_the_bridge_which_serves_the_next_one()
     let bc = bridge_counters(&b);
     assert_eq!(bc["plant_attaches"], 2, "{bc}");
     assert_eq!(bc["connects_accepted"], 2, "{bc}");
+}
+
+#[test]
+fn a_plant_killed_mid_run_is_seen_gone_by_the_bridge_which_serves_the_next_one() {
+    a_plant_killed_mid_run_is_seen_gone(false);
+}
+
+#[test]
+fn a_plant_killed_and_replaced_at_once_is_seen_gone_by_the_bridge() {
+    a_plant_killed_mid_run_is_seen_gone(true);
 }
 
 #[test]

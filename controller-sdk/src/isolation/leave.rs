@@ -29,6 +29,10 @@ use crate::wire;
 use iceoryx2::config::Config;
 use iceoryx2::prelude::*;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// How long a leaving client waits for the instance lock that another leaving process holds.
+const LEAVE_LOCK_WAIT: Duration = Duration::from_millis(100);
 
 /// Whether any node (alive, dead, inaccessible) is listed on the instance; an unreadable list
 /// counts as in use.
@@ -91,9 +95,21 @@ pub fn leave(root: Option<&Path>, instance: &str, held: Option<InstanceLock>) {
             if !Path::new(&dir).exists() || in_use() {
                 return;
             }
-            match InstanceLock::try_take(&lock_path(&wire::root_dir(root), instance)) {
-                Ok(Some(lock)) => lock,
-                _ => return,
+            // Busy: a plant holds the lock (then a node is listed again at once), or another
+            // process leaving at the same moment, which may have looked while our node was
+            // still there: wait for it briefly, then look again under the lock.
+            let path = lock_path(&wire::root_dir(root), instance);
+            let deadline = Instant::now() + LEAVE_LOCK_WAIT;
+            loop {
+                match InstanceLock::try_take(&path) {
+                    Ok(Some(lock)) => break lock,
+                    Ok(None) if Instant::now() < deadline && !in_use() => {
+                        std::thread::sleep(Duration::from_millis(2));
+                    }
+                    // In use, or nothing to be done about a lock that cannot be taken: the
+                    // files stay for the next start to look at.
+                    Ok(None) | Err(_) => return,
+                }
             }
         }
     };

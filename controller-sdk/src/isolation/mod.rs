@@ -278,8 +278,13 @@ pub fn check_segments(instance: &str) -> Result<Vec<String>, InstanceCheckError>
 
 /// How often a node creation that failed with `InternalError` is tried again: the last one out
 /// of the instance ([`leave`]) may have removed an empty directory between iceoryx2's check
-/// for it and its `mkdir` below it.
-const CREATE_ATTEMPTS: usize = 3;
+/// for it and its `mkdir` below it. Attempts right after each other fail together while the
+/// removal goes on (92 of 2000 creations against a cleanup in a tight loop failed three
+/// immediate attempts): they are [`CREATE_RETRY_PAUSE`] apart.
+const CREATE_ATTEMPTS: usize = 5;
+
+/// The pause between two attempts of a node creation (see [`CREATE_ATTEMPTS`]).
+const CREATE_RETRY_PAUSE: Duration = Duration::from_millis(1);
 
 /// Create a node on the instance. A node-counter segment (`*global_mgmt`) that iceoryx2 cannot
 /// read (garbled by a crash or another process) is removed and the creation tried once more: it
@@ -309,6 +314,7 @@ pub fn create_node_of<S: iceoryx2::service::Service>(
             if !matches!(result, Err(NodeCreationFailure::InternalError)) {
                 break;
             }
+            std::thread::sleep(CREATE_RETRY_PAUSE);
             result = attempt();
         }
         result

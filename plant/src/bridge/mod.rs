@@ -344,7 +344,9 @@ impl Bridge<'_> {
                 if forwarded {
                     self.busy_until = Instant::now() + BUSY_WINDOW;
                 }
-                if self.states.take_ended() {
+                if self.states.take_replaced() {
+                    self.detach("the plant went away (another plant serves the instance now)");
+                } else if self.states.take_ended() {
                     self.detach("the plant ended its run");
                 }
             }
@@ -399,12 +401,16 @@ impl Bridge<'_> {
         }
         p.checked_at = Instant::now();
         let seq = self.states.seq();
-        if seq != p.seq_at_check {
-            // States came since the last look: the plant was there within the last period.
+        let alive = if seq != p.seq_at_check {
+            // States came since the last look: a plant was there within the last period. The
+            // cheap look tells whether it is still ours: a killed plant replaced within a check
+            // period sends states through the same observer, with another publisher.
             p.seq_at_check = seq;
-            return;
-        }
-        if !p.observer.plant_alive() {
+            p.observer.plant_publisher_listed()
+        } else {
+            p.observer.plant_alive()
+        };
+        if !alive {
             self.detach("the plant went away");
         }
     }

@@ -42,6 +42,9 @@ struct Out {
     publisher: Publisher<'static>,
     last: Option<PlantState>,
     ended: bool,
+    /// A state came from a publisher other than the attached plant's (it was killed and
+    /// another plant started on the instance): not forwarded.
+    replaced: bool,
 }
 
 /// The state side shared by the loop and the command callback.
@@ -75,6 +78,7 @@ impl StatePath {
                 publisher,
                 last: None,
                 ended: false,
+                replaced: false,
             }),
             counters,
             caught: AtomicBool::new(false),
@@ -106,6 +110,7 @@ impl StatePath {
             let mut out = lock(&self.out);
             out.last = None;
             out.ended = false;
+            out.replaced = false;
         }
         self.caught.store(false, Ordering::Relaxed);
         *lock(&self.observer) = Some(Arc::new(observer));
@@ -122,6 +127,11 @@ impl StatePath {
         std::mem::take(&mut lock(&self.out).ended)
     }
 
+    /// Whether a state of another plant came since the last call (the attached one is gone).
+    pub fn take_replaced(&self) -> bool {
+        std::mem::take(&mut lock(&self.out).replaced)
+    }
+
     /// Receive the newest state, if one came, and put it on Zenoh. Returns whether one went.
     pub fn forward_newest(
         &self,
@@ -132,6 +142,14 @@ impl StatePath {
         let Some(state) = observer.try_receive()? else {
             return Ok(false);
         };
+        // A plant that started after the attached one was killed publishes through the same
+        // observer: its first state finds the attached plant's publisher unlisted (its start
+        // cleaned the dead node first). Such a state is not the claimant's to answer. A final
+        // state is the attached plant's last (it unlists its publisher as it ends).
+        if state.plant_flags & plant_flags::FINAL == 0 && !observer.plant_publisher_listed() {
+            out.replaced = true;
+            return Ok(false);
+        }
         // Counted when taken, not when put: a callback that read the count before it sent its
         // command knows whether a state was taken since (then it is not its to forward).
         self.seq.fetch_add(1, Ordering::SeqCst);
