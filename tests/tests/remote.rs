@@ -350,10 +350,10 @@ fn the_bridge_restarts_under_a_live_plant_and_reattaches_to_a_restarted_plant() 
 /// once the states stop, sees it gone and releases the remote controller (whose own state
 /// timeout is far longer), then serves the next plant on the instance; also when the next
 /// plant starts at once and its states keep coming (`replace_at_once`).
-fn a_plant_killed_mid_run_is_seen_gone(replace_at_once: bool) {
-    let mut inst = Instance::new(&format!("remote-plant-kill-{replace_at_once}"));
+fn a_plant_killed_mid_run_is_seen_gone(clock: &str, replace_at_once: bool) {
+    let mut inst = Instance::new(&format!("remote-plant-kill-{clock}-{replace_at_once}"));
     let ep = loopback_endpoint();
-    let plant = inst.spawn_plant(&[]);
+    let plant = inst.spawn_plant(&["--clock", clock]);
     let bridge = inst.spawn_bridge(&ep, &[]);
     let ctrl = inst.spawn_controller(
         "dol-controller",
@@ -395,12 +395,19 @@ fn a_plant_killed_mid_run_is_seen_gone(replace_at_once: bool) {
 
 #[test]
 fn a_plant_killed_mid_run_is_seen_gone_by_the_bridge_which_serves_the_next_one() {
-    a_plant_killed_mid_run_is_seen_gone(false);
+    a_plant_killed_mid_run_is_seen_gone("lockstep", false);
 }
 
 #[test]
 fn a_plant_killed_and_replaced_at_once_is_seen_gone_by_the_bridge() {
-    a_plant_killed_mid_run_is_seen_gone(true);
+    a_plant_killed_mid_run_is_seen_gone("lockstep", true);
+}
+
+/// The same with a real-time plant, whose states the bridge's loop forwards (not the command
+/// callback); the next plant is a lockstep one.
+#[test]
+fn a_realtime_plant_killed_and_replaced_at_once_is_seen_gone_by_the_bridge() {
+    a_plant_killed_mid_run_is_seen_gone("realtime", true);
 }
 
 #[test]
