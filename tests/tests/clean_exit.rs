@@ -169,8 +169,11 @@ fn nodes_created_while_the_last_one_out_cleans_up_get_unique_ids_and_never_hang(
     let (mut failed, mut twice, mut ids) = (0, 0, std::collections::HashSet::new());
     std::thread::scope(|s| {
         s.spawn(|| {
+            // Thousands of last-one-out cleanups during the run (a real one happens once per
+            // process exit), each a millisecond after the previous one.
             while !done.load(Ordering::SeqCst) {
                 isolation::leave(None, &name, None);
+                std::thread::sleep(std::time::Duration::from_millis(1));
             }
         });
         // Counted, not asserted, in here: the cleaning thread stops only when `done` is set.

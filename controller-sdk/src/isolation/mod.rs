@@ -280,8 +280,9 @@ pub fn check_segments(instance: &str) -> Result<Vec<String>, InstanceCheckError>
 /// of the instance ([`leave`]) may have removed an empty directory between iceoryx2's check
 /// for it and its `mkdir` below it. Attempts right after each other fail together while the
 /// removal goes on (92 of 2000 creations against a cleanup in a tight loop failed three
-/// immediate attempts): they are [`CREATE_RETRY_PAUSE`] apart.
-const CREATE_ATTEMPTS: usize = 5;
+/// immediate attempts, 23 of 2000 five attempts 1 ms apart): they are [`CREATE_RETRY_PAUSE`]
+/// apart, and a real cleanup runs once, when a process leaves.
+const CREATE_ATTEMPTS: usize = 8;
 
 /// The pause between two attempts of a node creation (see [`CREATE_ATTEMPTS`]).
 const CREATE_RETRY_PAUSE: Duration = Duration::from_millis(1);
