@@ -20,8 +20,8 @@
 //! and then the counter stays too. iceoryx2 creates missing directories itself (`mkdir` level
 //! by level after checking each), so a node being created whose parent directory is removed
 //! between that check and its `mkdir` fails with `InternalError`: [`super::create_node`] tries
-//! that again (a cleanup in a tight loop against 2000 node creations: 34 to 195 failed at the
-//! first attempt in 5 runs, none after three attempts in 4 runs), and the SDK's connect
+//! that again, 1 ms apart (a cleanup every millisecond against 2000 node creations: 253 and
+//! 317 failed at the first attempt, none after eight attempts in 6 runs), and the SDK's connect
 //! retries node creation until its timeout.
 
 use super::lock::{lock_path, InstanceLock};
