@@ -331,7 +331,14 @@ fn the_bridge_restarts_under_a_live_plant_and_reattaches_to_a_restarted_plant() 
     let c = inst.wait(ctrl, LONG);
     assert!(c.status.success(), "controller: {}", stderr(&c));
     let plant = inst.spawn_plant(&["--duration", "0.2"]);
-    let ctrl = inst.spawn_controller("dol-controller", &remote(&ep));
+    serve_the_second_plant(&mut inst, &ep, plant, bridge);
+}
+
+/// The second plant of a test (`--duration 0.2`), run by a new remote controller through the
+/// same bridge: all 2000 periods on time; then the bridge ends cleanly having attached twice
+/// and accepted two controllers.
+fn serve_the_second_plant(inst: &mut Instance, ep: &str, plant: usize, bridge: usize) {
+    let ctrl = inst.spawn_controller("dol-controller", &remote(ep));
     let c = inst.wait(ctrl, LONG);
     assert!(c.status.success(), "controller: {}", stderr(&c));
     let p = inst.wait(plant, LONG);
@@ -379,18 +386,7 @@ fn a_plant_killed_mid_run_is_seen_gone(clock: &str, replace_at_once: bool) {
     );
 
     let plant = next.unwrap_or_else(|| inst.spawn_plant(&["--duration", "0.2"]));
-    let ctrl = inst.spawn_controller("dol-controller", &remote(&ep));
-    let c = inst.wait(ctrl, LONG);
-    assert!(c.status.success(), "controller: {}", stderr(&c));
-    let p = inst.wait(plant, LONG);
-    assert!(p.status.success(), "plant: {}", stderr(&p));
-    assert!(stdout(&p).contains("2000 on time"), "plant: {}", stdout(&p));
-    inst.terminate(bridge);
-    let b = inst.wait(bridge, LONG);
-    assert!(b.status.success(), "bridge: {}", stderr(&b));
-    let bc = bridge_counters(&b);
-    assert_eq!(bc["plant_attaches"], 2, "{bc}");
-    assert_eq!(bc["connects_accepted"], 2, "{bc}");
+    serve_the_second_plant(&mut inst, &ep, plant, bridge);
 }
 
 #[test]

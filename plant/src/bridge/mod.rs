@@ -401,16 +401,13 @@ impl Bridge<'_> {
         }
         p.checked_at = Instant::now();
         let seq = self.states.seq();
-        let alive = if seq != p.seq_at_check {
-            // States came since the last look: a plant was there within the last period. The
-            // cheap look tells whether it is still ours: a killed plant replaced within a check
-            // period sends states through the same observer, with another publisher.
+        if seq != p.seq_at_check {
+            // States came since the last look: the plant was there within the last period (a
+            // state of a plant that replaced it is caught as it comes, StatePath::forward_newest).
             p.seq_at_check = seq;
-            p.observer.plant_publisher_listed()
-        } else {
-            p.observer.plant_alive()
-        };
-        if !alive {
+            return;
+        }
+        if !p.observer.plant_alive() {
             self.detach("the plant went away");
         }
     }
