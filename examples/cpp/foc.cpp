@@ -56,7 +56,6 @@ foc_drive::foc_drive(const foc_settings &s, const crane_drive_info &info, double
     flux_pi_ = pi_controller(flux_kp, flux_ki, s.current_limit_a);
     speed_pi_ = pi_controller(j * ws, j * ws * ws / 4.0, s.torque_limit_nm);
     speed_ref_rate_ = s.speed_ramp_rad_s2;
-    voltage_limit_ = ulim;
 }
 
 crane_drive_command foc_drive::step(const crane_drive_state &d, double target_speed) {
@@ -95,11 +94,15 @@ crane_drive_command foc_drive::step(const crane_drive_state &d, double target_sp
     double w_slip = l12_ * r2_ / l2_ * iq_ref / std::fmax(flux_est_, 0.05 * s_.flux_wb);
     double w_e = p_ * speed_filtered_ + w_slip;
 
-    // Current loops with decoupling, circular voltage limit (d first).
+    // Current loops with decoupling, circular voltage limit (d first) of the measured DC-link
+    // voltage: u_dc/sqrt(3), less one part in 1e9 (as the Rust example's voltage_limit).
     double ff_d = -w_e * sigma_l1_ * iq;
     double ff_q = w_e * sigma_l1_ * id + w_e * l12_ / l2_ * flux_est_;
+    double ulim = std::fmax(d.dc_link_voltage_v, 0.0) * (1.0 - 1e-9) / std::sqrt(3.0);
+    id_pi_.min = -ulim;
+    id_pi_.max = ulim;
     double ud = id_pi_.step(id_ref - id, dt, ff_d);
-    double uq_max = std::sqrt(std::fmax(voltage_limit_ * voltage_limit_ - ud * ud, 0.0));
+    double uq_max = std::sqrt(std::fmax(ulim * ulim - ud * ud, 0.0));
     iq_pi_.min = -uq_max;
     iq_pi_.max = uq_max;
     double uq = iq_pi_.step(iq_ref - iq, dt, ff_q);

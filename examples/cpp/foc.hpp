@@ -38,7 +38,7 @@ private:
     double p_ = 0, r2_ = 0, l2_ = 0, l12_ = 0, sigma_l1_ = 0, period_s_ = 0;
     pi_controller id_pi_, iq_pi_, flux_pi_, speed_pi_;
     double speed_ref_rate_ = 0, speed_ref_ = 0;
-    double flux_est_ = 0, slip_angle_ = 0, speed_filtered_ = 0, time_s_ = 0, voltage_limit_ = 0;
+    double flux_est_ = 0, slip_angle_ = 0, speed_filtered_ = 0, time_s_ = 0;
 };
 
 #endif

@@ -5,7 +5,9 @@
 //!   from the current model dψ̂_r/dt = (R2/L2)(L12·i_d − ψ̂_r).
 //! - Current loops in d, q: PI tuned by pole-zero cancellation of the stator transient
 //!   (σL1, R_eq), with decoupling feed-forward (−ω_e σL1 i_q, ω_e σL1 i_d + ω_e k_r ψ̂_r) and a
-//!   circular voltage limit, d axis first; anti-windup in the PIs.
+//!   circular voltage limit, d axis first, of the DC-link voltage measured each period
+//!   (u_dc/√3: a sagging link lowers it, a link charged by braking raises it); anti-windup in
+//!   the PIs.
 //! - Flux loop: PI on ψ̂_r → i_d reference. Speed loop: PI on the filtered encoder speed →
 //!   torque → i_q reference within the current limit.
 
@@ -14,6 +16,14 @@ use crane_controller_sdk::blocks::ramp::Ramp;
 use crane_controller_sdk::blocks::svpwm::svpwm;
 use crane_controller_sdk::blocks::transforms::{inverse_park, park};
 use crane_controller_sdk::wire::{DriveCommand, DriveInfo, DriveState};
+
+/// The largest voltage magnitude the inverter applies at the measured DC-link voltage `u_dc`
+/// [V]: u_dc/√3 (the plant judges a command clamped against the same, taken at the start of
+/// the period), less one part in 10⁹ so that a command on the limit circle is not judged
+/// beyond it by rounding.
+pub fn voltage_limit(u_dc: f64) -> f64 {
+    u_dc.max(0.0) * (1.0 - 1e-9) / 3f64.sqrt()
+}
 
 /// Settings of one vector-controlled drive.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,7 +95,6 @@ pub struct FocDrive {
     slip_angle: f64,
     speed_filtered: f64,
     time_s: f64,
-    voltage_limit: f64,
     /// Torque reference of the last step [N·m].
     pub torque_ref_nm: f64,
 }
@@ -126,7 +135,6 @@ impl FocDrive {
             slip_angle: 0.0,
             speed_filtered: 0.0,
             time_s: 0.0,
-            voltage_limit: ulim,
             torque_ref_nm: 0.0,
         }
     }
@@ -211,8 +219,10 @@ impl FocDrive {
         // Current loops with decoupling, circular voltage limit (d first).
         let ff_d = -w_e * self.sigma_l1 * iq;
         let ff_q = w_e * self.sigma_l1 * id + w_e * self.l12 / self.l2 * self.flux_est;
+        let ulim = voltage_limit(d.dc_link_voltage_v);
+        self.id_pi.set_limits(-ulim, ulim);
         let ud = self.id_pi.step(id_ref - id, dt, ff_d);
-        let uq_max = (self.voltage_limit.powi(2) - ud * ud).max(0.0).sqrt();
+        let uq_max = (ulim * ulim - ud * ud).max(0.0).sqrt();
         self.iq_pi.set_limits(-uq_max, uq_max);
         let uq = self.iq_pi.step(iq_ref - iq, dt, ff_q);
 

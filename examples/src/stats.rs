@@ -19,7 +19,10 @@ pub struct DriveStats {
     pub fault: u32,
     /// Whether the drive ever left RUNNING after first running (a trip).
     pub tripped: bool,
+    /// Lowest measured DC-link voltage [V] (0 before the first state).
+    pub lowest_dc_link_v: f64,
     ran: bool,
+    seen: bool,
 }
 
 impl DriveStats {
@@ -29,6 +32,12 @@ impl DriveStats {
         self.peak_torque_nm = self.peak_torque_nm.max(d.torque_nm.abs());
         self.peak_power_w = self.peak_power_w.max(d.power_w);
         self.final_speed_rad_s = d.encoder_speed_rad_s;
+        self.lowest_dc_link_v = if self.seen {
+            self.lowest_dc_link_v.min(d.dc_link_voltage_v)
+        } else {
+            d.dc_link_voltage_v
+        };
+        self.seen = true;
         self.status = d.status;
         self.fault = d.fault;
         let running = d.status == crane_controller_sdk::wire::plant_to_controller::status::RUNNING;
@@ -39,14 +48,15 @@ impl DriveStats {
     /// As a JSON object.
     pub fn json(&self) -> String {
         format!(
-            "{{\"peak_current_a\":{},\"peak_torque_nm\":{},\"peak_power_w\":{},\"final_speed_rad_s\":{},\"status\":{},\"fault\":{},\"tripped\":{}}}",
+            "{{\"peak_current_a\":{},\"peak_torque_nm\":{},\"peak_power_w\":{},\"final_speed_rad_s\":{},\"status\":{},\"fault\":{},\"tripped\":{},\"lowest_dc_link_v\":{}}}",
             self.peak_current_a,
             self.peak_torque_nm,
             self.peak_power_w,
             self.final_speed_rad_s,
             self.status,
             self.fault,
-            self.tripped
+            self.tripped,
+            self.lowest_dc_link_v
         )
     }
 }
