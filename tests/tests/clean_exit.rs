@@ -167,6 +167,10 @@ fn nodes_created_while_the_last_one_out_cleans_up_get_unique_ids_and_never_hang(
     leave_a_bare_node(&name);
     let done = std::sync::atomic::AtomicBool::new(false);
     let (mut failed, mut twice, mut ids) = (0, 0, std::collections::HashSet::new());
+    // The node counter's value in each id (iceoryx2 0.10's UniqueSystemId: seconds,
+    // nanoseconds, process id and counter, 32 bits each from the low end): it starts from 0
+    // again each time the cleanup removed the counter segment between two creations.
+    let (mut last_counter, mut restarts) = (None::<u32>, 0);
     std::thread::scope(|s| {
         s.spawn(|| {
             // Thousands of last-one-out cleanups during the run (a real one happens once per
@@ -181,9 +185,15 @@ fn nodes_created_while_the_last_one_out_cleans_up_get_unique_ids_and_never_hang(
             // The instance directory may just have been removed: the node recreates it.
             match isolation::create_node(&name, &config) {
                 Ok(node) => {
-                    if !ids.insert(node.id().value()) {
+                    let id = node.id().value();
+                    if !ids.insert(id) {
                         twice += 1;
                     }
+                    let counter = (id >> 96) as u32;
+                    if last_counter.is_some_and(|c| counter <= c) {
+                        restarts += 1;
+                    }
+                    last_counter = Some(counter);
                 }
                 // iceoryx2 creating a directory the cleanup removed at that instant, three
                 // times over (create_node tries an InternalError again).
@@ -193,9 +203,14 @@ fn nodes_created_while_the_last_one_out_cleans_up_get_unique_ids_and_never_hang(
         done.store(true, Ordering::SeqCst);
     });
     eprintln!(
-        "{} nodes created, {failed} failed while the instance was cleaned",
+        "{} nodes created, {failed} failed while the instance was cleaned; the node counter \
+         started again {restarts} times",
         ids.len()
     );
+    // The cleanup removed the counter under the creations (else the ids' uniqueness below
+    // would be the counter's, not what the cleanup leaves).
+    assert!(restarts > 0, "the node counter never started again");
+    // Unique although the counter repeats: the ids carry the process id and the creation time.
     assert_eq!(twice, 0, "node ids that came twice");
     assert!(
         failed <= NODES / 100,
