@@ -36,9 +36,10 @@ def copy_payload(t: type[T], sample: Any) -> T:
 
 
 # A node creation can fail with InternalError while the last process out of the instance
-# removes its empty directories (docs/protocol.md, "What a run leaves behind"): tried again,
-# 1 ms apart, as the Rust SDK does.
-_CREATE_ATTEMPTS = 5
+# removes its empty directories (docs/protocol.md, "What a run leaves behind"; a Python client
+# may be that process too, `_leave`): tried again, 8 attempts 1 ms apart, as the Rust SDK's
+# `isolation::create_node` (`CREATE_ATTEMPTS`).
+_CREATE_ATTEMPTS = 8
 
 
 def create_node(config: Any) -> Any:

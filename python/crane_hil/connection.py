@@ -8,6 +8,7 @@ import time
 from typing import Any, Optional
 
 from ._iox2 import Closing, copy_payload, create_node, error_kind, iox2
+from ._leave import leave
 from ._wire import (
     DEFAULT_INSTANCE,
     PROTOCOL_VERSION,
@@ -49,6 +50,8 @@ class PlantConnection(Closing):
         self._state_listener: Any = None
         self._publisher: Any = None
         self._notifier: Any = None
+        # Set once connected: `close()` then leaves the instance (`_leave.leave`).
+        self._leave_root: Optional[tuple[str, Optional[str]]] = None
 
     @classmethod
     def connect(
@@ -70,15 +73,23 @@ class PlantConnection(Closing):
                 if not check_instance_location(instance, root):
                     raise PlantNotRunning(f"no plant is running on instance {instance!r}")
                 conn._connect_once(instance, controller, deadline, timeout, root)
+                conn._leave_root = (instance, root)
                 return conn
-            except PlantNotRunning:
-                conn.close()
-                if time.monotonic() >= deadline:
-                    raise
-                time.sleep(0.02)
+            except PlantNotRunning as e:
+                message = str(e)
             except BaseException:
                 conn.close()
                 raise
+            # Outside the handler, so that the exception's traceback (whose frames may hold
+            # services of this attempt, and through them its node) is released first.
+            conn.close()
+            if time.monotonic() >= deadline:
+                # No plant came: this connect's node may have found an instance nobody uses
+                # any more (a plant that ended under an observer); the last one out removes
+                # its files (Rust: `PlantConnection::connect`).
+                leave(instance, root)
+                raise PlantNotRunning(message)
+            time.sleep(0.02)
 
     def _open_ps(self, name: str, t: type[ctypes.Structure]) -> Any:
         try:
@@ -233,9 +244,10 @@ class PlantConnection(Closing):
             self._notifier.notify()
 
     def close(self) -> None:
-        """Delete every port, then drop the services and the node (idempotent). In the 0.10
-        binding ports have `delete()`; services and nodes do not and are released when the
-        last reference goes."""
+        """Delete every port, then drop the services and the node, then leave the instance:
+        the last one out removes its files (`_leave.leave`; never raises). Idempotent. In the
+        0.10 binding ports have `delete()`; services and nodes do not and are released when
+        the last reference goes."""
         for attr in ("_publisher", "_notifier", "_state_listener", "_state_sub", "_info_sub"):
             port = getattr(self, attr)
             if port is not None:
@@ -246,3 +258,6 @@ class PlantConnection(Closing):
                 setattr(self, attr, None)
         self._services.clear()
         self._node = None
+        left, self._leave_root = self._leave_root, None
+        if left is not None:
+            leave(*left)

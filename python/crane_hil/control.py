@@ -8,6 +8,7 @@ import time
 from typing import Any, Optional
 
 from ._iox2 import Closing, copy_payload, create_node, error_kind, iox2
+from ._leave import leave
 from ._wire import (
     DEFAULT_INSTANCE,
     ControlKind,
@@ -37,6 +38,9 @@ class PlantControl(Closing):
         self._node: Any = None
         self._service: Any = None
         self._client: Any = None
+        # Set before the node is created: `close()` then leaves the instance (`_leave.leave`),
+        # on a failed connect too.
+        self._leave_root: Optional[tuple[str, Optional[str]]] = None
 
     @classmethod
     def connect(cls, instance: str = DEFAULT_INSTANCE, root: Optional[str] = None) -> "PlantControl":
@@ -48,6 +52,7 @@ class PlantControl(Closing):
         c = cls()
         try:
             c.instance = instance
+            c._leave_root = (instance, root)
             c._node = create_node(instance_config(instance, root))
             try:
                 c._service = (
@@ -165,7 +170,9 @@ class PlantControl(Closing):
         return self._send(ControlKind.CANCEL, v1=float(request_id))
 
     def close(self) -> None:
-        """Delete the client port, then drop the service and the node (idempotent)."""
+        """Delete the client port, then drop the service and the node, then leave the
+        instance: the last one out removes its files (`_leave.leave`; never raises).
+        Idempotent."""
         if self._client is not None:
             try:
                 self._client.delete()
@@ -174,3 +181,6 @@ class PlantControl(Closing):
             self._client = None
         self._service = None
         self._node = None
+        left, self._leave_root = self._leave_root, None
+        if left is not None:
+            leave(*left)
