@@ -20,7 +20,7 @@ import pytest
 
 import crane_hil as ch
 from crane_hil._iox2 import create_node, iox2
-from crane_hil._leave import InstanceLock, lock_path, remove_unused
+from crane_hil._leave import InstanceLock, leave, lock_path, remove_unused
 from crane_hil.location import instance_root
 from crane_hil.testing import LONG_S, plant_binary
 
@@ -249,3 +249,49 @@ def test_the_last_one_out_removes_a_dead_nodes_resources_first(private_root):
     assert remove_unused(name, private_root, lock), leftovers(name, private_root)
     lock.release()
     assert_nothing_left(name, private_root, "a dead node's leftovers")
+
+
+def test_nodes_created_while_the_last_one_out_cleans_up_get_unique_ids(private_root):
+    """Another process leaves the instance in a tight loop (hundreds of thousands of last-one-out
+    passes; a real one runs once per exit) while this one creates and drops 1000 nodes: at most
+    1 % of the creations fail (iceoryx2's InternalError when a directory goes between its check
+    and its mkdir, tried again by `create_node`), no node id twice, nothing left after."""
+    name = f"pyrace{os.getpid():x}"
+    stop = os.path.join(private_root, "stop")
+    loop = (
+        "import os, sys\n"
+        "from crane_hil._leave import leave\n"
+        "n = 0\n"
+        "while not os.path.exists(sys.argv[1]):\n"
+        "    leave(sys.argv[2], sys.argv[3])\n"
+        "    n += 1\n"
+        "print(n)\n"
+    )
+    cleaner = subprocess.Popen(
+        [sys.executable, "-c", loop, stop, name, private_root],
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    config = ch.instance_config(name, private_root)
+    ids: set[int] = set()
+    failed: list[str] = []
+    try:
+        os.makedirs(instance_root(name, private_root), mode=0o700)
+        for _ in range(1000):
+            try:
+                node = create_node(config)
+            except iox2.NodeCreationFailure as e:
+                failed.append(repr(e))
+                continue
+            ids.add(node.id.value)
+            del node
+    finally:
+        open(stop, "w").close()
+        passes, _ = cleaner.communicate(timeout=LONG_S)
+    assert cleaner.returncode == 0
+    assert int(passes) > 0
+    assert len(failed) <= 10, f"{len(failed)} of 1000 creations failed: {failed[:3]}"
+    assert len(ids) == 1000 - len(failed), "a node id twice"
+    leave(name, private_root)
+    assert_nothing_left(name, private_root, "after the race")
