@@ -230,10 +230,19 @@ impl Instance {
     /// Wait until a child's stdout so far contains `text` (at most `timeout`); false when it
     /// does not, or the child ended first.
     pub fn wait_for_stdout(&mut self, k: usize, text: &str, timeout: Duration) -> bool {
+        self.wait_for_output(k, "out", text, timeout)
+    }
+
+    /// As [`Instance::wait_for_stdout`], for the child's stderr.
+    pub fn wait_for_stderr(&mut self, k: usize, text: &str, timeout: Duration) -> bool {
+        self.wait_for_output(k, "err", text, timeout)
+    }
+
+    fn wait_for_output(&mut self, k: usize, ext: &str, text: &str, timeout: Duration) -> bool {
         let start = Instant::now();
         while start.elapsed() < timeout {
-            let out = std::fs::read_to_string(self.children[k].2.with_extension("out"))
-                .unwrap_or_default();
+            let out =
+                std::fs::read_to_string(self.children[k].2.with_extension(ext)).unwrap_or_default();
             if out.contains(text) {
                 return true;
             }

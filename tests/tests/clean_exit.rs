@@ -230,7 +230,12 @@ fn a_plant_waits_for_a_leaving_client_and_a_second_plant_is_still_refused() {
         .expect("lock")
         .expect("free");
     let plant = inst.spawn_plant(&["--duration", "0.5"]);
-    std::thread::sleep(Duration::from_millis(200));
+    // Held until the plant has found it taken (however slowly the plant starts), then given up
+    // well within the plant's wait.
+    assert!(
+        inst.wait_for_stderr(plant, "waiting up to 500 ms for the instance lock", BOUND),
+        "the plant never waited for the lock"
+    );
     drop(lock);
     let obs = inst.observer(BOUND);
     // A second plant while the first serves: refused, naming the instance.

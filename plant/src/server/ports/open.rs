@@ -45,10 +45,22 @@ pub const LOCK_WAIT: Duration = Duration::from_millis(500);
 fn take_lock(root: &Path, instance: &str) -> Result<Option<InstanceLock>, PortsError> {
     let path = isolation::lock_path(root, instance);
     let deadline = Instant::now() + LOCK_WAIT;
+    let mut said = false;
     loop {
         match InstanceLock::try_take(&path) {
             Ok(Some(lock)) => return Ok(Some(lock)),
-            Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(5)),
+            Ok(None) if Instant::now() < deadline => {
+                if !std::mem::replace(&mut said, true) {
+                    eprintln!(
+                        "crane-plant: instance {instance:?}: waiting up to {} ms for the instance \
+                         lock {} (a process leaving the instance holds it while it removes the \
+                         instance's files)",
+                        LOCK_WAIT.as_millis(),
+                        path.display()
+                    );
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            }
             Ok(None) => return Ok(None),
             Err(e) => {
                 return Err(PortsError::Lock {
