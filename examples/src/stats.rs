@@ -21,6 +21,9 @@ pub struct DriveStats {
     pub tripped: bool,
     /// Lowest measured DC-link voltage [V] (0 before the first state).
     pub lowest_dc_link_v: f64,
+    /// Largest applied stator voltage magnitude over the inverter's limit u_dc/√3 of the same
+    /// state (1: on the limit).
+    pub peak_voltage_to_limit: f64,
     ran: bool,
     seen: bool,
 }
@@ -38,6 +41,10 @@ impl DriveStats {
             d.dc_link_voltage_v
         };
         self.seen = true;
+        if d.dc_link_voltage_v > 0.0 {
+            let to_limit = d.u_alpha_v.hypot(d.u_beta_v) * 3f64.sqrt() / d.dc_link_voltage_v;
+            self.peak_voltage_to_limit = self.peak_voltage_to_limit.max(to_limit);
+        }
         self.status = d.status;
         self.fault = d.fault;
         let running = d.status == crane_controller_sdk::wire::plant_to_controller::status::RUNNING;
@@ -48,7 +55,7 @@ impl DriveStats {
     /// As a JSON object.
     pub fn json(&self) -> String {
         format!(
-            "{{\"peak_current_a\":{},\"peak_torque_nm\":{},\"peak_power_w\":{},\"final_speed_rad_s\":{},\"status\":{},\"fault\":{},\"tripped\":{},\"lowest_dc_link_v\":{}}}",
+            "{{\"peak_current_a\":{},\"peak_torque_nm\":{},\"peak_power_w\":{},\"final_speed_rad_s\":{},\"status\":{},\"fault\":{},\"tripped\":{},\"lowest_dc_link_v\":{},\"peak_voltage_to_limit\":{}}}",
             self.peak_current_a,
             self.peak_torque_nm,
             self.peak_power_w,
@@ -56,7 +63,8 @@ impl DriveStats {
             self.status,
             self.fault,
             self.tripped,
-            self.lowest_dc_link_v
+            self.lowest_dc_link_v,
+            self.peak_voltage_to_limit
         )
     }
 }

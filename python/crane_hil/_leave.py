@@ -188,8 +188,17 @@ def leave(instance: str, root: Optional[str] = None) -> None:
     """Leave the instance as a client that may be the last one out (after its ports and node
     are released): see the module documentation. Never raises."""
     try:
-        # Cheap checks first: nothing to remove, or somebody is still there.
-        if not os.path.exists(instance_root(instance, root)) or _in_use(instance, root):
+        if not os.path.exists(instance_root(instance, root)):
+            return
+        # A process killed on the instance (a plant, another client) left a dead node, which
+        # would keep the instance "in use" until the next plant starts: remove what it left
+        # first, as iceoryx2 does without a lock whenever a node is created.
+        try:
+            _clean_dead_nodes(instance_config(instance, root))
+        except Exception:
+            pass
+        # Cheap check first: somebody is still there.
+        if _in_use(instance, root):
             return
         # Busy: a plant holds the lock (then a node is listed again at once), or another
         # process leaving at the same moment, which may have looked while our node was still

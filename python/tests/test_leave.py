@@ -20,7 +20,7 @@ import pytest
 
 import crane_hil as ch
 from crane_hil._iox2 import create_node, iox2
-from crane_hil._leave import InstanceLock, leave, lock_path, remove_unused
+from crane_hil._leave import InstanceLock, leave, lock_path
 from crane_hil.location import instance_root
 from crane_hil.testing import LONG_S, plant_binary
 
@@ -243,11 +243,9 @@ def test_the_last_one_out_removes_a_dead_nodes_resources_first(private_root):
     assert killed.returncode == -signal.SIGKILL
     nodes = iox2.Node.list(iox2.ServiceType.Ipc, ch.instance_config(name, private_root))
     assert [type(n).__name__ for n in nodes] == ["Dead"], nodes
-    # (A node created now would remove it itself: iceoryx2 cleans dead nodes on creation.)
-    lock = InstanceLock.try_take(lock_path(name, private_root))
-    assert lock is not None
-    assert remove_unused(name, private_root, lock), leftovers(name, private_root)
-    lock.release()
+    # (A node created now would remove it itself: iceoryx2 cleans dead nodes on creation.) The
+    # last one out leaving after it: the dead node does not keep the instance.
+    leave(name, private_root)
     assert_nothing_left(name, private_root, "a dead node's leftovers")
 
 
@@ -276,6 +274,10 @@ def test_nodes_created_while_the_last_one_out_cleans_up_get_unique_ids(private_r
     config = ch.instance_config(name, private_root)
     ids: set[int] = set()
     failed: list[str] = []
+    # The node counter in each id (iceoryx2 0.10: seconds, nanoseconds, process id, counter,
+    # 32 bits each from the low end) starts from 0 again whenever the cleanup removed it.
+    last_counter = -1
+    restarts = 0
     try:
         os.makedirs(instance_root(name, private_root), mode=0o700)
         for _ in range(1000):
@@ -285,6 +287,9 @@ def test_nodes_created_while_the_last_one_out_cleans_up_get_unique_ids(private_r
                 failed.append(repr(e))
                 continue
             ids.add(node.id.value)
+            counter = node.id.value >> 96
+            restarts += counter <= last_counter
+            last_counter = counter
             del node
     finally:
         open(stop, "w").close()
@@ -292,6 +297,7 @@ def test_nodes_created_while_the_last_one_out_cleans_up_get_unique_ids(private_r
     assert cleaner.returncode == 0
     assert int(passes) > 0
     assert len(failed) <= 10, f"{len(failed)} of 1000 creations failed: {failed[:3]}"
+    assert restarts > 0, "the cleanup never removed the node counter under the creations"
     assert len(ids) == 1000 - len(failed), "a node id twice"
     leave(name, private_root)
     assert_nothing_left(name, private_root, "after the race")

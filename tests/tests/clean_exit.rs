@@ -121,6 +121,27 @@ fn a_plant_that_ends_under_an_observer_leaves_the_instance_to_it() {
     assert_nothing_left(&name, "observer left last");
 }
 
+#[test]
+fn an_observer_leaving_after_the_plant_was_killed_removes_what_the_plant_left() {
+    let mut inst = Instance::new("observer_after_killed_plant");
+    let name = inst.name.clone();
+    let plant = inst.spawn_plant(&[]);
+    let obs = inst.observer(BOUND);
+    inst.kill(plant);
+    let (shm, _) = instance_files(&name);
+    assert!(
+        shm.len() > 1,
+        "the killed plant's services are still there: {shm:?}"
+    );
+    assert!(
+        lock_file(&name).exists(),
+        "the killed plant's lock file stays"
+    );
+    // The observer is the last one out: the dead plant's node must not keep the instance.
+    drop(obs);
+    assert_nothing_left(&name, "observer left last after the plant was SIGKILLed");
+}
+
 /// What a client that created a bare iceoryx2 node leaves: the node counter and the
 /// directories (a node of this process, created and dropped).
 fn leave_a_bare_node(name: &str) {

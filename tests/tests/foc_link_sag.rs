@@ -1,7 +1,8 @@
 //! The vector controller's voltage limit follows the DC link it measures (`foc.rs`
-//! `voltage_limit`): on a supply whose link sags under the acceleration current, it asks for
-//! no voltage the inverter cannot apply, so the plant clamps none of its commands and its PIs
-//! never wind up against a limit they do not know.
+//! `voltage_limit`): on a supply whose link sags under the acceleration current it asks for no
+//! voltage the inverter cannot apply at the period's start (the plant clamps none of its
+//! commands, so its PIs limit against what the inverter does), and it does use all of it.
+//! (Within a period the inverter still cuts the voltage to the link's instantaneous value.)
 
 use crane_examples::foc::{FocController, FocSettings};
 use crane_plant::{closed_loop, ClosedLoopOptions, PlantParams};
@@ -13,6 +14,8 @@ struct Run {
     final_speeds: [f64; 2],
     /// Lowest measured DC-link voltage of each drive [V].
     lowest_link_v: [f64; 2],
+    /// Largest applied voltage over u_dc/√3 of each drive.
+    peak_to_limit: [f64; 2],
     tripped: bool,
 }
 
@@ -33,6 +36,10 @@ fn run(line_resistance_ohm: f64) -> Run {
             st.derricking.final_speed_rad_s,
         ],
         lowest_link_v: [st.slewing.lowest_dc_link_v, st.derricking.lowest_dc_link_v],
+        peak_to_limit: [
+            st.slewing.peak_voltage_to_limit,
+            st.derricking.peak_voltage_to_limit,
+        ],
         tripped: st.slewing.tripped || st.derricking.tripped,
     }
 }
@@ -52,6 +59,14 @@ fn on_a_sagging_link_no_command_of_the_vector_controller_is_clamped() {
     );
     assert_eq!(stiff.clamped, 0, "stiff supply: commands clamped");
     assert_eq!(weak.clamped, 0, "sagging link: commands clamped");
+    // Not a more cautious limit either: the current loops reach u_dc/√3 (magnetising, and
+    // accelerating on the sagging link).
+    for (k, r) in weak.peak_to_limit.iter().enumerate() {
+        assert!(
+            (0.99..=1.0 + 1e-9).contains(r),
+            "drive {k}: largest voltage {r} of the limit"
+        );
+    }
     // Within what the link can apply, the speed loops reach the stiff supply's speeds.
     for k in 0..2 {
         assert!(

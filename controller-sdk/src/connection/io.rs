@@ -7,6 +7,10 @@ use crate::event_wait::PollableService;
 use crate::wire::{ControllerCommand, PlantState};
 use std::time::{Duration, Instant};
 
+/// [`WaitMode::Spin`]: after this long without a state, [`PlantConnection::receive`] yields its
+/// core between looks.
+const SPIN_BEFORE_YIELD: Duration = Duration::from_micros(50);
+
 impl<S: PollableService> PlantConnection<S> {
     /// The newest state received since the last call, if any (older ones are not kept: the
     /// subscriber's buffer holds one state, the newest overwrites it).
@@ -38,6 +42,10 @@ impl<S: PollableService> PlantConnection<S> {
                 });
             }
             match self.wait {
+                // A state that has not come within 50 µs waits for a core (more busy processes
+                // than cores): yield ours between looks instead of holding it for a whole
+                // time slice.
+                WaitMode::Spin if waited >= SPIN_BEFORE_YIELD => std::thread::yield_now(),
                 WaitMode::Spin => std::hint::spin_loop(),
                 WaitMode::Event => {
                     let left = (timeout - waited).min(Duration::from_millis(10));

@@ -24,7 +24,9 @@ use std::time::Duration;
 /// How to wait for the next state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WaitMode {
-    /// Busy-poll the state subscriber (lowest latency, one core busy).
+    /// Busy-poll the state subscriber (lowest latency, one core busy); after 50 µs without a
+    /// state the poll yields its core between looks (a machine with more busy processes than
+    /// cores).
     Spin,
     /// Sleep on the state event (frees the core, adds the wake-up latency).
     Event,

@@ -90,9 +90,18 @@ pub fn leave(root: Option<&Path>, instance: &str, held: Option<InstanceLock>) {
         Some(lock) => lock,
         None => {
             let dir = wire::instance_root_in(root, instance);
+            if !Path::new(&dir).exists() {
+                return;
+            }
+            // A process killed on the instance (a plant, another client) left a dead node,
+            // which would keep the instance "in use" until the next plant starts: remove what
+            // it left first, as iceoryx2 does without a lock whenever a node is created.
+            if let Ok(config) = wire::instance_config_in(root, instance) {
+                super::clean_dead_nodes(&config);
+            }
             let in_use = || wire::instance_config_in(root, instance).map_or(true, |c| any_node(&c));
-            // Cheap checks first: nothing to remove, or somebody is still there.
-            if !Path::new(&dir).exists() || in_use() {
+            // Cheap check first: somebody is still there.
+            if in_use() {
                 return;
             }
             // Busy: a plant holds the lock (then a node is listed again at once), or another

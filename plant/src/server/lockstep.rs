@@ -26,6 +26,13 @@ const LIVENESS_AFTER_NS: u64 = 5_000_000;
 /// Round trips of the first periods (connection set-up, cold caches) are not recorded.
 pub const ROUND_TRIP_WARMUP: u64 = 1000;
 
+/// `--wait spin`: after this long without the answer [ns], the poll yields its core between
+/// looks. An answer normally comes within microseconds; one that has not come by then is
+/// waiting for a core (a machine with more busy processes than cores, as a loaded CI runner),
+/// and a poll that never yields holds its core for the scheduler's whole time slice, so that
+/// each period of the lockstep run would cost milliseconds.
+pub const SPIN_BEFORE_YIELD_NS: u64 = 50_000;
+
 /// What the lockstep loop measures of its round trips [ns, CLOCK_MONOTONIC].
 pub struct RoundTrips {
     /// Publish of a state to receipt of its command.
@@ -135,6 +142,7 @@ pub fn run(
         orphan_deadline = orphan_deadline.map(|d| answer_window(d, published_at, period_ns));
         let mut liveness = Liveness::Alive;
         let mut spins: u32 = 0;
+        let mut yielding = false;
         let mut sent_ns = 0;
         let poll_from = forecast.as_ref().and_then(|f| f.poll_from(published_at));
         loop {
@@ -152,6 +160,7 @@ pub fn run(
                     return Ok(());
                 }
                 let waited = now - published_at;
+                yielding |= waited >= SPIN_BEFORE_YIELD_NS;
                 if now >= housekeeping_at && waited >= o.housekeeping_in_wait_after_ns {
                     housekeeping_at = now + HOUSEKEEPING_NS;
                     housekeep(l, orphan_deadline.is_some(), round_trip)?;
@@ -178,6 +187,7 @@ pub fn run(
                 continue;
             }
             match (o.wait, orphan_deadline) {
+                (WaitKind::Spin, None) if yielding => std::thread::yield_now(),
                 (WaitKind::Spin, _) | (WaitKind::Event, Some(_)) => std::hint::spin_loop(),
                 (WaitKind::Event, None) => {
                     // The clock is read only when polling is on.

@@ -38,7 +38,8 @@ pub enum ClockKind {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum WaitKind {
-    /// Busy-poll.
+    /// Busy-poll; lockstep yields the core between looks after 50 µs without the answer
+    /// (`SPIN_BEFORE_YIELD_NS` of the lockstep loop).
     Spin,
     /// Sleep on the command event.
     Event,

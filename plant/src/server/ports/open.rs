@@ -53,8 +53,8 @@ fn take_lock(root: &Path, instance: &str) -> Result<Option<InstanceLock>, PortsE
                 if !std::mem::replace(&mut said, true) {
                     eprintln!(
                         "crane-plant: instance {instance:?}: waiting up to {} ms for the instance \
-                         lock {} (a process leaving the instance holds it while it removes the \
-                         instance's files)",
+                         lock {} (held by a process leaving the instance, which removes its \
+                         files, or by a plant serving it)",
                         LOCK_WAIT.as_millis(),
                         path.display()
                     );
