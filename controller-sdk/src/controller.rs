@@ -71,7 +71,7 @@ pub struct RunOptions {
     pub connect: ConnectOptions,
     /// The plant is declared gone after this long without a state [wall time].
     pub state_timeout: Duration,
-    /// Stop after this simulated time [s], if set.
+    /// Stop after this simulated time \[s\], if set.
     pub until_sim_time_s: Option<f64>,
     /// Stop after this many control periods, if set.
     pub max_periods: Option<u64>,
@@ -130,9 +130,9 @@ pub struct RunSummary {
     pub unanswered: u64,
     /// Last state received.
     pub last_state: Option<PlantState>,
-    /// Time from the plant's publish stamp to our command being ready to send [ns].
+    /// Time from the plant's publish stamp to our command being ready to send \[ns\].
     pub response_ns: Histogram<u64>,
-    /// Time spent in `Controller::step` [ns], per period.
+    /// Time spent in `Controller::step` \[ns\], per period.
     pub compute_ns: Histogram<u64>,
 }
 

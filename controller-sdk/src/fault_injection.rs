@@ -241,12 +241,12 @@ impl PlantControl {
         self.send(kind::RESET, 0, None, [0.0; 3])
     }
 
-    /// Change the load mass [kg] now or at simulated time `at` [s].
+    /// Change the load mass \[kg\] now or at simulated time `at` \[s\].
     pub fn load_mass(&self, at: Option<f64>, kg: f64) -> Result<ControlResponse, ControlError> {
         self.send(kind::LOAD_MASS, 0, at, [kg, 0.0, 0.0])
     }
 
-    /// Wind: torque on the slewing part [N·m], radial and tangential force on the load [N].
+    /// Wind: torque on the slewing part [N·m], radial and tangential force on the load \[N\].
     pub fn wind(
         &self,
         at: Option<f64>,
@@ -272,7 +272,7 @@ impl PlantControl {
         )
     }
 
-    /// Set the DC-link voltage of `drive` [V].
+    /// Set the DC-link voltage of `drive` \[V\].
     pub fn dc_link(
         &self,
         drive: u32,
@@ -293,7 +293,7 @@ impl PlantControl {
         self.send(kind::ENCODER, drive, at, [f64::from(mode), sigma_rad, 0.0])
     }
 
-    /// Current-sensor offsets of `drive` on phases a and b [A].
+    /// Current-sensor offsets of `drive` on phases a and b \[A\].
     pub fn current_offset(
         &self,
         drive: u32,

@@ -18,7 +18,7 @@ use crane_controller_sdk::blocks::transforms::{inverse_park, park};
 use crane_controller_sdk::wire::{DriveCommand, DriveInfo, DriveState};
 
 /// The largest voltage magnitude the inverter applies at the measured DC-link voltage `u_dc`
-/// [V]: u_dc/√3 (the plant judges a command clamped against the same, taken at the start of
+/// \[V\]: u_dc/√3 (the plant judges a command clamped against the same, taken at the start of
 /// the period), less one part in 10⁹ so that a command on the limit circle is not judged
 /// beyond it by rounding.
 pub fn voltage_limit(u_dc: f64) -> f64 {
@@ -28,9 +28,9 @@ pub fn voltage_limit(u_dc: f64) -> f64 {
 /// Settings of one vector-controlled drive.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FocSettings {
-    /// Rotor flux reference [Wb].
+    /// Rotor flux reference \[Wb\].
     pub flux_wb: f64,
-    /// Stator current limit (peak) [A].
+    /// Stator current limit (peak) \[A\].
     pub current_limit_a: f64,
     /// Torque limit [N·m].
     pub torque_limit_nm: f64,
@@ -40,9 +40,9 @@ pub struct FocSettings {
     pub speed_bandwidth_rad_s: f64,
     /// Speed reference ramp [rad/s per s] (f64::INFINITY: steps).
     pub speed_ramp_rad_s2: f64,
-    /// Time constant of the encoder speed filter [s].
+    /// Time constant of the encoder speed filter \[s\].
     pub speed_filter_s: f64,
-    /// Magnetising time before speed control starts [s].
+    /// Magnetising time before speed control starts \[s\].
     pub magnetise_s: f64,
     /// What the controller sends: the αβ voltage, or the duty cycles of the SDK's SVPWM.
     pub modulation: FocModulation,
@@ -139,7 +139,7 @@ impl FocDrive {
         }
     }
 
-    /// The rotor flux estimate [Wb].
+    /// The rotor flux estimate \[Wb\].
     pub fn flux_estimate(&self) -> f64 {
         self.flux_est
     }
@@ -253,7 +253,7 @@ pub struct FocController {
 
 impl FocController {
     /// A controller with these settings and target speeds [rad/s] for the slewing and the
-    /// derricking drive; `step` = (time [s], speed [rad/s]) steps the derricking target.
+    /// derricking drive; `step` = (time \[s\], speed [rad/s]) steps the derricking target.
     pub fn new(settings: [FocSettings; 2], targets: [f64; 2], step: Option<(f64, f64)>) -> Self {
         Self {
             settings,

@@ -12,12 +12,15 @@ use std::time::Duration;
 
 /// Options every example controller takes.
 #[derive(Debug, Clone, clap::Args)]
+// These doc comments are the `--help` text, which clap prints verbatim: units stay `[s]` (an
+// escaped `\[s\]` would show its backslashes there), so rustdoc's link check is off here.
+#[allow(rustdoc::broken_intra_doc_links)]
 pub struct CommonArgs {
     /// Plant instance to connect to.
     #[arg(long, default_value = crane_controller_sdk::wire::DEFAULT_INSTANCE)]
     pub instance: String,
     /// Root directory of the instances (default: $CRANE_HIL_ROOT, else
-    /// $XDG_RUNTIME_DIR/crane-hil, else /tmp/crane-hil-<uid>); the plant's must be the same.
+    /// $XDG_RUNTIME_DIR/crane-hil, else `/tmp/crane-hil-<uid>`); the plant's must be the same.
     #[arg(long, value_name = "DIR")]
     pub root_path: Option<std::path::PathBuf>,
     /// Stop after this simulated time [s] (default: until Ctrl-C or the plant stops).

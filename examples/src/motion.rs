@@ -28,7 +28,7 @@ impl Trapezoid {
         }
     }
 
-    /// Duration of the move [s].
+    /// Duration of the move \[s\].
     pub fn duration(&self) -> f64 {
         2.0 * self.t_acc + self.t_flat
     }
@@ -78,7 +78,7 @@ impl Shaper {
         Self { impulses }
     }
 
-    /// Extra duration the shaper adds [s].
+    /// Extra duration the shaper adds \[s\].
     pub fn delay(&self) -> f64 {
         self.impulses.last().map_or(0.0, |i| i.0)
     }

@@ -5,11 +5,11 @@ use crane_controller_sdk::wire::{DriveState, PlantState};
 /// Peaks of one drive (from the plant's published truth and measurements).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct DriveStats {
-    /// Largest |i1| (peak phase current) [A].
+    /// Largest |i1| (peak phase current) \[A\].
     pub peak_current_a: f64,
     /// Largest |electromagnetic torque| [N·m].
     pub peak_torque_nm: f64,
-    /// Largest electrical input power [W].
+    /// Largest electrical input power \[W\].
     pub peak_power_w: f64,
     /// Last encoder speed [rad/s].
     pub final_speed_rad_s: f64,
@@ -19,7 +19,7 @@ pub struct DriveStats {
     pub fault: u32,
     /// Whether the drive ever left RUNNING after first running (a trip).
     pub tripped: bool,
-    /// Lowest measured DC-link voltage [V] (0 before the first state).
+    /// Lowest measured DC-link voltage \[V\] (0 before the first state).
     pub lowest_dc_link_v: f64,
     ran: bool,
     seen: bool,
@@ -68,7 +68,7 @@ pub struct RunStats {
     pub slewing: DriveStats,
     /// Derricking drive.
     pub derricking: DriveStats,
-    /// Largest total sway angle [rad].
+    /// Largest total sway angle \[rad\].
     pub peak_sway_rad: f64,
     /// Last state seen.
     pub last: PlantState,

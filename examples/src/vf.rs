@@ -25,15 +25,15 @@ pub enum VfCommandMode {
 pub struct VfSettings {
     /// Target motor speed [rad/s] (mechanical; negative reverses).
     pub target_speed_rad_s: f64,
-    /// Time of the frequency ramp from 0 to rated frequency [s].
+    /// Time of the frequency ramp from 0 to rated frequency \[s\].
     pub ramp_time_s: f64,
-    /// Voltage amplitude at 0 Hz [V] (compensates the stator resistance drop).
+    /// Voltage amplitude at 0 Hz \[V\] (compensates the stator resistance drop).
     pub boost_v: f64,
-    /// Rated phase voltage amplitude [V] at rated frequency.
+    /// Rated phase voltage amplitude \[V\] at rated frequency.
     pub rated_voltage_v: f64,
-    /// Rated frequency [Hz].
+    /// Rated frequency \[Hz\].
     pub rated_frequency_hz: f64,
-    /// Largest slip compensation [Hz] (0 disables it).
+    /// Largest slip compensation \[Hz\] (0 disables it).
     pub max_slip_hz: f64,
     /// How the voltage is sent.
     pub mode: VfCommandMode,
@@ -62,7 +62,7 @@ pub struct VfDrive {
     frequency: Ramp,
     slip: Pi,
     angle: f64,
-    /// Period index and frequency [Hz] of the last command.
+    /// Period index and frequency \[Hz\] of the last command.
     last: Option<(u64, f64)>,
 }
 
@@ -83,7 +83,7 @@ impl VfDrive {
         }
     }
 
-    /// The frequency the ramp is at [Hz] (without slip compensation).
+    /// The frequency the ramp is at \[Hz\] (without slip compensation).
     pub fn ramp_frequency(&self) -> f64 {
         self.frequency.value()
     }

@@ -15,9 +15,9 @@ use plotters::style::{FontFamily, FontStyle};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-/// Width of every figure [px].
+/// Width of every figure \[px\].
 pub const FIGURE_WIDTH: u32 = 1200;
-/// Height of every figure [px].
+/// Height of every figure \[px\].
 pub const FIGURE_HEIGHT: u32 = 700;
 /// Horizontal buckets of the min/max envelope a long series is reduced to.
 pub const ENVELOPE_BUCKETS: usize = 2 * FIGURE_WIDTH as usize;
@@ -53,7 +53,7 @@ pub struct Curve {
     pub source: Source,
     /// Line colour (R, G, B).
     pub rgb: (u8, u8, u8),
-    /// Line width [px] (drawn as `width`² one-pixel lines shifted by whole pixels).
+    /// Line width \[px\] (drawn as `width`² one-pixel lines shifted by whole pixels).
     pub width: u32,
 }
 
@@ -240,13 +240,13 @@ pub enum PlotError {
     EmptyWindow {
         /// The trace.
         path: PathBuf,
-        /// Window start [s].
+        /// Window start \[s\].
         from_s: f64,
-        /// Window end [s].
+        /// Window end \[s\].
         to_s: f64,
-        /// First time of the trace [s].
+        /// First time of the trace \[s\].
         first_s: f64,
-        /// Last time of the trace [s].
+        /// Last time of the trace \[s\].
         last_s: f64,
     },
     /// Drawing or encoding a figure failed.
@@ -296,7 +296,7 @@ pub fn plot_trace(trace: &Path, out_dir: &Path) -> Result<Vec<PathBuf>, PlotErro
     plot_trace_window(trace, out_dir, None)
 }
 
-/// [`plot_trace`] over the samples with time in `window` = [from, to] [s] only (`None`: all),
+/// [`plot_trace`] over the samples with time in `window` = [from, to] \[s\] only (`None`: all),
 /// e.g. a few milliseconds to see the current ripple of a switching inverter in a trace
 /// written every plant step at a small `dt-s`.
 pub fn plot_trace_window(

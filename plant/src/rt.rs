@@ -97,7 +97,7 @@ pub fn pin_thread_to_cpu(cpu: usize) -> bool {
 /// What a process (or its waited-for children) used so far.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Usage {
-    /// CPU time, user + system [s].
+    /// CPU time, user + system \[s\].
     pub cpu_s: f64,
     /// Involuntary context switches: how often the scheduler preempted it.
     pub preemptions: u64,

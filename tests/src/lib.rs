@@ -94,7 +94,7 @@ impl Instance {
 
     /// Start a plant that traces every plant step (`--trace-rate 20000`, the default 50 µs
     /// step) into `hil.csv` and writes its report to `hil.json` of the instance's folder, for
-    /// `duration_s` [s], with `extra` arguments: (the plant, the trace, the report), to compare
+    /// `duration_s` \[s\], with `extra` arguments: (the plant, the trace, the report), to compare
     /// with [`simulate_reference`].
     pub fn spawn_traced_plant(
         &mut self,

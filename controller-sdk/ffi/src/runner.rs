@@ -41,11 +41,11 @@ pub struct CraneRunOptions {
     /// Root directory of the instances; NULL: the default (`$CRANE_HIL_ROOT`,
     /// `$XDG_RUNTIME_DIR/crane-hil`, `/tmp/crane-hil-<uid>`). Default NULL.
     pub root_path: *const c_char,
-    /// How long to wait for the plant at connect [ms]. Default 5000.
+    /// How long to wait for the plant at connect \[ms\]. Default 5000.
     pub connect_timeout_ms: u32,
-    /// The plant is declared gone after this long without a state [ms]. Default 2000.
+    /// The plant is declared gone after this long without a state \[ms\]. Default 2000.
     pub state_timeout_ms: u32,
-    /// Stop after this simulated time [s] when > 0. Default 0 (no limit).
+    /// Stop after this simulated time \[s\] when > 0. Default 0 (no limit).
     pub until_sim_time_s: f64,
     /// Stop after this many control periods when > 0. Default 0 (no limit).
     pub max_periods: u64,
@@ -101,17 +101,17 @@ pub struct CraneRunSummary {
     pub missed_periods: u64,
     /// Period index of the last state received.
     pub last_period_index: u64,
-    /// Simulated time of the last state received [s].
+    /// Simulated time of the last state received \[s\].
     pub last_sim_time_s: f64,
-    /// Plant publish → command ready, median [ns].
+    /// Plant publish → command ready, median \[ns\].
     pub response_p50_ns: u64,
-    /// Plant publish → command ready, 99th percentile [ns].
+    /// Plant publish → command ready, 99th percentile \[ns\].
     pub response_p99_ns: u64,
-    /// Plant publish → command ready, largest [ns].
+    /// Plant publish → command ready, largest \[ns\].
     pub response_max_ns: u64,
-    /// Time in `control_step`, median [ns].
+    /// Time in `control_step`, median \[ns\].
     pub step_p50_ns: u64,
-    /// Time in `control_step`, 99th percentile [ns].
+    /// Time in `control_step`, 99th percentile \[ns\].
     pub step_p99_ns: u64,
 }
 

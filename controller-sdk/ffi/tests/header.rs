@@ -142,7 +142,12 @@ fn generate_with(cfg: cbindgen::Config) -> String {
         .expect("cbindgen generates the header");
     let mut out = Vec::new();
     bindings.write(&mut out);
-    String::from_utf8(out).expect("UTF-8 header")
+    // The doc comments write units as `\[V\]` so that rustdoc does not take them for links; C
+    // readers get the plain `[V]` (the header has no other backslashes).
+    String::from_utf8(out)
+        .expect("UTF-8 header")
+        .replace("\\[", "[")
+        .replace("\\]", "]")
 }
 
 /// The header as the sources say it should be.

@@ -2,7 +2,7 @@
 
 use crate::wire::DriveCommand;
 
-/// Stator voltage (α, β) [V] of a symmetric three-phase grid at time `t_s` [s], amplitude
+/// Stator voltage (α, β) \[V\] of a symmetric three-phase grid at time `t_s` \[s\], amplitude
 /// `amplitude_v` (phase peak, U_m = √2·U_line/√3), angular frequency `omega_rad_s` [rad/s] and
 /// phase sequence `direction` (+1 positive sequence, −1 reversed).
 ///
@@ -14,7 +14,7 @@ pub fn grid_voltage(t_s: f64, amplitude_v: f64, omega_rad_s: f64, direction: f64
     [amplitude_v * c, direction * amplitude_v * s]
 }
 
-/// The grid of [`grid_voltage`] as a rotating-phasor command at the start `t_s` [s] of the
+/// The grid of [`grid_voltage`] as a rotating-phasor command at the start `t_s` \[s\] of the
 /// answered control period: amplitude `amplitude_v`, angle `direction`·ω·t_s, speed
 /// `direction`·ω. The plant rotates it continuously inside the period (in every RK4 stage), so
 /// a direct-on-line start through a controller sees the same continuous supply as the
@@ -28,7 +28,7 @@ pub fn grid_command(t_s: f64, amplitude_v: f64, omega_rad_s: f64, direction: f64
     DriveCommand::rotating_phasor(amplitude_v, speed * t_s, speed)
 }
 
-/// Phase peak amplitude [V] of a star-connected winding on a grid of `line_voltage_v` rms.
+/// Phase peak amplitude \[V\] of a star-connected winding on a grid of `line_voltage_v` rms.
 #[inline]
 pub fn phase_amplitude(line_voltage_v: f64) -> f64 {
     line_voltage_v * (2.0f64 / 3.0).sqrt()

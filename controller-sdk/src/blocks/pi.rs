@@ -33,7 +33,7 @@ impl Pi {
         self.max = max;
     }
 
-    /// One step with error `e` over `dt` [s]; `feedforward` is added before limiting.
+    /// One step with error `e` over `dt` \[s\]; `feedforward` is added before limiting.
     /// Anti-windup by conditional integration: while the output is limited the integrator
     /// only moves in the direction that leaves the limit.
     pub fn step(&mut self, e: f64, dt: f64, feedforward: f64) -> f64 {

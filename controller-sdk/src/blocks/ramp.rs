@@ -17,7 +17,7 @@ impl Ramp {
         }
     }
 
-    /// Advance by `dt` [s] toward `target`; returns the new value.
+    /// Advance by `dt` \[s\] toward `target`; returns the new value.
     pub fn step(&mut self, target: f64, dt: f64) -> f64 {
         let max_step = self.rate.abs() * dt;
         self.value += (target - self.value).clamp(-max_step, max_step);

@@ -19,8 +19,8 @@ pub struct Modulation {
     pub saturated: bool,
 }
 
-/// Duty cycles for the αβ reference `u` [V] (amplitude-invariant frame) at DC-link voltage
-/// `u_dc` [V]. A non-positive or non-finite `u_dc`, or a non-finite reference, gives the zero
+/// Duty cycles for the αβ reference `u` \[V\] (amplitude-invariant frame) at DC-link voltage
+/// `u_dc` \[V\]. A non-positive or non-finite `u_dc`, or a non-finite reference, gives the zero
 /// vector (all legs at 0.5), flagged saturated.
 pub fn svpwm(u: [f64; 2], u_dc: f64) -> Modulation {
     let zero = Modulation {

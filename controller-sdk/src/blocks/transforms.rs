@@ -19,7 +19,7 @@ pub fn inverse_clarke(ab: [f64; 2]) -> [f64; 3] {
     [al, -0.5 * al + SQRT3_2 * be, -0.5 * al - SQRT3_2 * be]
 }
 
-/// (α, β) → (d, q) in a frame at angle `theta` [rad].
+/// (α, β) → (d, q) in a frame at angle `theta` \[rad\].
 #[inline]
 pub fn park(ab: [f64; 2], theta: f64) -> [f64; 2] {
     let (s, c) = theta.sin_cos();

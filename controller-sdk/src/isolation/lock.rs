@@ -1,6 +1,6 @@
 //! The instance lock `<root>/<instance>.lock`: an exclusive `flock` that a plant holds while it
 //! serves (and that the last process out of an instance takes while it removes the instance's
-//! files, [`super::leave`]).
+//! files, [`fn@super::leave`]).
 //!
 //! The lock file is unlinked by its holder while still locked, so a cleanly ended instance
 //! leaves no lock file. That makes a plain "open, then lock" unsafe: a process that opened the

@@ -1,9 +1,9 @@
 //! Guards of an instance against other users, corrupt leftovers and hangs, shared by the plant
 //! and every client: the root directory must be this user's own and private, the instance's
 //! shared-memory files must be this user's, empty segments left by a crash are removed, and
-//! opening is first tried on a helper thread with a deadline ([`probe`]). The instance lock
+//! opening is first tried on a helper thread with a deadline ([`fn@probe`]). The instance lock
 //! ([`InstanceLock`]) keeps a second plant out, and the last one out of a cleanly ended
-//! instance removes its files ([`leave`]).
+//! instance removes its files ([`fn@leave`]).
 
 mod leave;
 mod lock;
@@ -203,7 +203,7 @@ pub fn check_root(
 pub struct Segment {
     /// File name in `/dev/shm`.
     pub file: String,
-    /// Size [bytes].
+    /// Size \[bytes\].
     pub size: u64,
     /// Owner.
     pub owner: u32,
@@ -277,7 +277,7 @@ pub fn check_segments(instance: &str) -> Result<Vec<String>, InstanceCheckError>
 }
 
 /// How often a node creation that failed with `InternalError` is tried again: the last one out
-/// of the instance ([`leave`]) may have removed an empty directory between iceoryx2's check
+/// of the instance ([`fn@leave`]) may have removed an empty directory between iceoryx2's check
 /// for it and its `mkdir` below it. Attempts right after each other fail together while the
 /// removal goes on (92 of 2000 creations against a cleanup in a tight loop failed three
 /// immediate attempts, 23 of 2000 five attempts 1 ms apart): they are [`CREATE_RETRY_PAUSE`]
@@ -290,7 +290,7 @@ const CREATE_RETRY_PAUSE: Duration = Duration::from_millis(1);
 /// Create a node on the instance. A node-counter segment (`*global_mgmt`) that iceoryx2 cannot
 /// read (garbled by a crash or another process) is removed and the creation tried once more: it
 /// only numbers nodes, and processes that have it mapped keep their mapping. An `InternalError`
-/// is tried again up to [`CREATE_ATTEMPTS`] times in all (a directory removed meanwhile).
+/// is tried again up to `CREATE_ATTEMPTS` times in all (a directory removed meanwhile).
 pub fn create_node(
     instance: &str,
     config: &Config,

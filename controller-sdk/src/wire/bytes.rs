@@ -35,9 +35,9 @@ pub enum PayloadError {
     WrongSize {
         /// Payload name.
         payload: &'static str,
-        /// `size_of` the payload [B].
+        /// `size_of` the payload \[B\].
         expected: usize,
-        /// Length received [B].
+        /// Length received \[B\].
         got: usize,
     },
     /// A value that must be finite is not.

@@ -12,18 +12,18 @@ pub mod control_kind {
     pub const RESUME: u32 = 2;
     /// Back to the initial state at period 0, inverters off, injected faults cleared.
     pub const RESET: u32 = 3;
-    /// Load mass changes to `value1` [kg] (a load picked up or dropped).
+    /// Load mass changes to `value1` \[kg\] (a load picked up or dropped).
     pub const LOAD_MASS: u32 = 10;
     /// Wind: `value1` torque on the slewing part [N·m], `value2` radial and `value3`
-    /// tangential force on the load [N]; zeros end it.
+    /// tangential force on the load \[N\]; zeros end it.
     pub const WIND: u32 = 11;
     /// Loss of inverter phase a of `drive` (`value1` = 0 restores it).
     pub const PHASE_LOSS: u32 = 20;
-    /// DC-link voltage of `drive` becomes `value1` [V] (a sag, or its recovery).
+    /// DC-link voltage of `drive` becomes `value1` \[V\] (a sag, or its recovery).
     pub const DC_LINK: u32 = 21;
-    /// Encoder of `drive`: `value1` = 0 healthy, 1 frozen, 2 noisy with σ = `value2` [rad].
+    /// Encoder of `drive`: `value1` = 0 healthy, 1 frozen, 2 noisy with σ = `value2` \[rad\].
     pub const ENCODER: u32 = 30;
-    /// Current-sensor offsets of `drive`: `value1` on phase a, `value2` on phase b [A].
+    /// Current-sensor offsets of `drive`: `value1` on phase a, `value2` on phase b \[A\].
     pub const CURRENT_OFFSET: u32 = 31;
     /// Clear every injected fault (load mass back to its parameter, wind off, sensors healthy).
     pub const CLEAR_FAULTS: u32 = 40;
@@ -91,7 +91,7 @@ pub struct ControlRequest {
     pub kind: u32,
     /// See [`drive_id`] (ignored by crane-wide kinds).
     pub drive: u32,
-    /// Apply at this simulated time [s]; a negative or non-finite value, or a time already
+    /// Apply at this simulated time \[s\]; a negative or non-finite value, or a time already
     /// passed, means at the next control-period boundary.
     pub at_sim_time_s: f64,
     /// First value (meaning by kind).
@@ -112,7 +112,7 @@ pub struct ControlResponse {
     /// Id of the scheduled request (1, 2, ...; cancel it with `control_kind::CANCEL`), or 0
     /// for a request that applies at the next control period.
     pub request_id: u32,
-    /// Simulated time of the plant when it answered [s].
+    /// Simulated time of the plant when it answered \[s\].
     pub sim_time_s: f64,
     /// Control period of the plant when it answered.
     pub period_index: u64,

@@ -40,14 +40,14 @@ pub struct DriveCommand {
     pub mode: u32,
     /// See [`drive_flags`].
     pub flags: u32,
-    /// Mode αβ hold: stator voltage reference α (amplitude-invariant αβ frame) [V].
+    /// Mode αβ hold: stator voltage reference α (amplitude-invariant αβ frame) \[V\].
     pub u_alpha_v: f64,
-    /// Mode αβ hold: stator voltage reference β [V].
+    /// Mode αβ hold: stator voltage reference β \[V\].
     pub u_beta_v: f64,
-    /// Mode rotating phasor: magnitude of the stator voltage vector [V].
+    /// Mode rotating phasor: magnitude of the stator voltage vector \[V\].
     pub phasor_amplitude_v: f64,
     /// Mode rotating phasor: angle of the vector in the αβ frame at the start of the period
-    /// the command answers [rad].
+    /// the command answers \[rad\].
     pub phasor_angle_rad: f64,
     /// Mode rotating phasor: electrical angular speed of the vector [rad/s] (positive: α
     /// towards β).
@@ -61,7 +61,7 @@ pub struct DriveCommand {
 }
 
 impl DriveCommand {
-    /// An enabled drive with voltage (u_α, u_β) [V].
+    /// An enabled drive with voltage (u_α, u_β) \[V\].
     pub fn enabled(u_alpha_v: f64, u_beta_v: f64) -> Self {
         Self {
             mode: command_mode::ALPHA_BETA_HOLD,
@@ -72,8 +72,8 @@ impl DriveCommand {
         }
     }
 
-    /// An enabled drive with a voltage vector of `amplitude_v` [V] rotating at `speed_rad_s`
-    /// [rad/s], at `angle_rad` [rad] at the start of the answered period.
+    /// An enabled drive with a voltage vector of `amplitude_v` \[V\] rotating at `speed_rad_s`
+    /// [rad/s], at `angle_rad` \[rad\] at the start of the answered period.
     pub fn rotating_phasor(amplitude_v: f64, angle_rad: f64, speed_rad_s: f64) -> Self {
         Self {
             mode: command_mode::ROTATING_PHASOR,
@@ -123,7 +123,7 @@ impl DriveCommand {
 pub struct ControllerCommand {
     /// The [`crate::wire::PlantState::period_index`] this command answers.
     pub answers_period: u64,
-    /// Controller's CLOCK_MONOTONIC when it sent the command [ns] (for latency measurement;
+    /// Controller's CLOCK_MONOTONIC when it sent the command \[ns\] (for latency measurement;
     /// 0 if unknown).
     pub send_monotonic_ns: u64,
     /// Slewing drive.

@@ -26,15 +26,15 @@ pub struct DriveInfo {
     /// 1 when both drives share one DC link (then the DC-link values of both drives are
     /// those of the one link), else 0.
     pub dc_link_shared: u32,
-    /// Stator resistance R1 [Ω].
+    /// Stator resistance R1 \[Ω\].
     pub stator_resistance_ohm: f64,
-    /// Rotor resistance referred to the stator R2' [Ω].
+    /// Rotor resistance referred to the stator R2' \[Ω\].
     pub rotor_resistance_ohm: f64,
-    /// Stator leakage inductance L1σ [H].
+    /// Stator leakage inductance L1σ \[H\].
     pub stator_leakage_inductance_h: f64,
-    /// Rotor leakage inductance L2σ' [H].
+    /// Rotor leakage inductance L2σ' \[H\].
     pub rotor_leakage_inductance_h: f64,
-    /// Mutual inductance L12 [H].
+    /// Mutual inductance L12 \[H\].
     pub mutual_inductance_h: f64,
     /// Gear ratio u (motor speed / load-side speed).
     pub gear_ratio: f64,
@@ -47,38 +47,38 @@ pub struct DriveInfo {
     pub reduced_resistance_nm: f64,
     /// Holding brake capacity at the motor shaft [N·m].
     pub brake_torque_nm: f64,
-    /// Nominal DC-link voltage [V] (the link's actual voltage is in the state).
+    /// Nominal DC-link voltage \[V\] (the link's actual voltage is in the state).
     pub dc_link_voltage_v: f64,
     /// Largest stator voltage magnitude the inverter applies at the nominal DC-link voltage,
-    /// U_dc/√3 [V] (it follows the actual DC-link voltage).
+    /// U_dc/√3 \[V\] (it follows the actual DC-link voltage).
     pub voltage_limit_v: f64,
-    /// Over-current trip level, peak phase current [A].
+    /// Over-current trip level, peak phase current \[A\].
     pub overcurrent_trip_a: f64,
-    /// Encoder speed window [s].
+    /// Encoder speed window \[s\].
     pub encoder_speed_window_s: f64,
     /// Rotor inertia on the motor shaft [kg·m²] (in front of the gear).
     pub rotor_inertia_kgm2: f64,
     /// Phase sequence of this drive's direct-on-line supply: +1 (β = +sin) or −1.
     pub grid_direction: f64,
-    /// Switching inverter: carrier frequency [Hz].
+    /// Switching inverter: carrier frequency \[Hz\].
     pub carrier_frequency_hz: f64,
-    /// Switching inverter: dead time per switching edge [s].
+    /// Switching inverter: dead time per switching edge \[s\].
     pub dead_time_s: f64,
-    /// DC-link capacitance [F].
+    /// DC-link capacitance \[F\].
     pub dc_link_capacitance_f: f64,
-    /// Over-voltage trip level of the DC link [V].
+    /// Over-voltage trip level of the DC link \[V\].
     pub overvoltage_trip_v: f64,
-    /// Under-voltage trip level of the DC link [V].
+    /// Under-voltage trip level of the DC link \[V\].
     pub undervoltage_trip_v: f64,
-    /// Brake chopper switches on above this DC-link voltage [V].
+    /// Brake chopper switches on above this DC-link voltage \[V\].
     pub chopper_on_v: f64,
-    /// Brake chopper switches off below this DC-link voltage [V].
+    /// Brake chopper switches off below this DC-link voltage \[V\].
     pub chopper_off_v: f64,
-    /// Brake chopper resistance [Ω].
+    /// Brake chopper resistance \[Ω\].
     pub chopper_resistance_ohm: f64,
-    /// Holding brake: delay from the inverter switching off to the brake holding [s].
+    /// Holding brake: delay from the inverter switching off to the brake holding \[s\].
     pub brake_engage_delay_s: f64,
-    /// Holding brake: delay from the inverter enabling to the brake releasing [s].
+    /// Holding brake: delay from the inverter enabling to the brake releasing \[s\].
     pub brake_release_delay_s: f64,
 }
 
@@ -87,9 +87,9 @@ pub struct DriveInfo {
 #[repr(C)]
 #[type_name("crane_hil.CraneInfo.v1")]
 pub struct CraneInfo {
-    /// Load mass m [kg].
+    /// Load mass m \[kg\].
     pub load_mass_kg: f64,
-    /// Trolley mass m3 [kg].
+    /// Trolley mass m3 \[kg\].
     pub trolley_mass_kg: f64,
     /// I1 [kg·m²].
     pub slewing_drive_inertia_kgm2: f64,
@@ -105,17 +105,17 @@ pub struct CraneInfo {
     pub rope_stiffness_n_per_m: f64,
     /// b3 [N·s/m].
     pub rope_damping_ns_per_m: f64,
-    /// Drum radius r [m].
+    /// Drum radius r \[m\].
     pub drum_radius_m: f64,
-    /// Suspension length H [m].
+    /// Suspension length H \[m\].
     pub suspension_length_m: f64,
     /// g [m/s²].
     pub gravity_m_per_s2: f64,
     /// Slewing resistance M2 [N·m].
     pub slewing_resistance_nm: f64,
-    /// Trolley resistance W [N].
+    /// Trolley resistance W \[N\].
     pub trolley_resistance_n: f64,
-    /// Initial outreach x0 [m].
+    /// Initial outreach x0 \[m\].
     pub initial_outreach_m: f64,
 }
 
@@ -132,11 +132,11 @@ pub struct PlantInfo {
     pub steps_per_period: u32,
     /// Wait mode of the plant, see [`crate::wire::wait_mode`].
     pub wait_mode: u32,
-    /// Plant step dt [s].
+    /// Plant step dt \[s\].
     pub dt_s: f64,
-    /// Control period [s].
+    /// Control period \[s\].
     pub control_period_s: f64,
-    /// A drive trips when no valid command came for this long [s] (wall time).
+    /// A drive trips when no valid command came for this long \[s\] (wall time).
     pub command_timeout_s: f64,
     /// Plant process id (for diagnostics).
     pub plant_pid: u64,
@@ -151,9 +151,9 @@ pub struct PlantInfo {
     pub slewing_command_delay_periods: u32,
     /// The same for the derricking inverter.
     pub derricking_command_delay_periods: u32,
-    /// Grid line-to-line RMS voltage [V] (feeds the rectifiers; the direct-on-line supply is
+    /// Grid line-to-line RMS voltage \[V\] (feeds the rectifiers; the direct-on-line supply is
     /// the phase voltage of peak √(2/3)·U_LL, see docs/protocol.md).
     pub grid_line_voltage_v: f64,
-    /// Grid frequency [Hz].
+    /// Grid frequency \[Hz\].
     pub grid_frequency_hz: f64,
 }

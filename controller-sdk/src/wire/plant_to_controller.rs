@@ -71,25 +71,25 @@ pub mod plant_flags {
 #[type_name("crane_hil.DriveState.v2")]
 pub struct DriveState {
     // --- measured, as a real drive's sensors give them ---
-    /// Phase current a [A].
+    /// Phase current a \[A\].
     pub i_a_a: f64,
-    /// Phase current b [A].
+    /// Phase current b \[A\].
     pub i_b_a: f64,
-    /// Phase current c [A].
+    /// Phase current c \[A\].
     pub i_c_a: f64,
-    /// Stator current α (amplitude-invariant Clarke of the phase currents) [A].
+    /// Stator current α (amplitude-invariant Clarke of the phase currents) \[A\].
     pub i_alpha_a: f64,
-    /// Stator current β [A].
+    /// Stator current β \[A\].
     pub i_beta_a: f64,
     /// Rotor (motor shaft) mechanical angle from the encoder, quantised to its counts,
-    /// unwrapped [rad].
+    /// unwrapped \[rad\].
     pub encoder_angle_rad: f64,
     /// Rotor speed from the encoder: difference of quantised angles over the encoder's speed
     /// window [rad/s].
     pub encoder_speed_rad_s: f64,
-    /// DC-link voltage, as the inverter measures it [V].
+    /// DC-link voltage, as the inverter measures it \[V\].
     pub dc_link_voltage_v: f64,
-    /// Simulated time at which the phase currents above were sampled [s] (the state's
+    /// Simulated time at which the phase currents above were sampled \[s\] (the state's
     /// `sim_time_s` for the average-value inverter; the carrier peak or valley before it for the
     /// switching inverter).
     pub current_sample_time_s: f64,
@@ -109,25 +109,25 @@ pub struct DriveState {
     /// [`crate::wire::controller_to_plant::command_mode`] of the command the inverter applies.
     pub command_mode: u32,
     // --- simulation truth ---
-    /// Rotor flux linkage α (referred to the stator) [Wb].
+    /// Rotor flux linkage α (referred to the stator) \[Wb\].
     pub rotor_flux_alpha_wb: f64,
-    /// Rotor flux linkage β [Wb].
+    /// Rotor flux linkage β \[Wb\].
     pub rotor_flux_beta_wb: f64,
     /// Electromagnetic torque [N·m].
     pub torque_nm: f64,
-    /// Stator voltage α applied by the inverter [V].
+    /// Stator voltage α applied by the inverter \[V\].
     pub u_alpha_v: f64,
-    /// Stator voltage β applied by the inverter [V].
+    /// Stator voltage β applied by the inverter \[V\].
     pub u_beta_v: f64,
-    /// Electrical input power (3/2)(u_α i_α + u_β i_β) [W].
+    /// Electrical input power (3/2)(u_α i_α + u_β i_β) \[W\].
     pub power_w: f64,
     /// True rotor mechanical speed [rad/s].
     pub rotor_speed_rad_s: f64,
-    /// True rotor mechanical angle, unwrapped [rad].
+    /// True rotor mechanical angle, unwrapped \[rad\].
     pub rotor_angle_rad: f64,
-    /// True DC-link voltage [V].
+    /// True DC-link voltage \[V\].
     pub dc_link_true_voltage_v: f64,
-    /// Rectifier (grid side) current into the DC link, mean over the last control period [A].
+    /// Rectifier (grid side) current into the DC link, mean over the last control period \[A\].
     pub rectifier_current_a: f64,
 }
 
@@ -136,17 +136,17 @@ pub struct DriveState {
 #[repr(C)]
 #[type_name("crane_hil.CraneState.v1")]
 pub struct CraneState {
-    /// α: slewing drive angle reduced to the crane axis [rad].
+    /// α: slewing drive angle reduced to the crane axis \[rad\].
     pub alpha_rad: f64,
-    /// φ: slewing part (jib) angle [rad].
+    /// φ: slewing part (jib) angle \[rad\].
     pub phi_rad: f64,
-    /// ψ: load angle about the crane axis [rad].
+    /// ψ: load angle about the crane axis \[rad\].
     pub psi_rad: f64,
-    /// x: load radius [m].
+    /// x: load radius \[m\].
     pub x_m: f64,
-    /// z: trolley radius [m].
+    /// z: trolley radius \[m\].
     pub z_m: f64,
-    /// β: derricking drum angle [rad].
+    /// β: derricking drum angle \[rad\].
     pub beta_rad: f64,
     /// α̇ [rad/s].
     pub alpha_rate_rad_s: f64,
@@ -160,13 +160,13 @@ pub struct CraneState {
     pub z_rate_m_s: f64,
     /// β̇ [rad/s].
     pub beta_rate_rad_s: f64,
-    /// Sway along the boom (z − x)/H [rad].
+    /// Sway along the boom (z − x)/H \[rad\].
     pub sway_along_rad: f64,
-    /// Sway perpendicular to the boom x(φ − ψ)/H [rad].
+    /// Sway perpendicular to the boom x(φ − ψ)/H \[rad\].
     pub sway_perpendicular_rad: f64,
-    /// Total sway angle ϑ = d/H, d the exact horizontal trolley–load distance [rad].
+    /// Total sway angle ϑ = d/H, d the exact horizontal trolley–load distance \[rad\].
     pub sway_total_rad: f64,
-    /// Elastic-viscous force in the derricking rope [N].
+    /// Elastic-viscous force in the derricking rope \[N\].
     pub rope_force_n: f64,
     /// Elastic-viscous torque in the slewing drive (tower) [N·m].
     pub tower_torque_nm: f64,
@@ -202,9 +202,9 @@ pub struct TimingCounters {
     pub command_timeouts: u64,
     /// Trace rows dropped because the trace writer could not keep up.
     pub trace_rows_dropped: u64,
-    /// Last period's lateness of the loop wake-up behind its deadline [ns] (realtime).
+    /// Last period's lateness of the loop wake-up behind its deadline \[ns\] (realtime).
     pub last_wakeup_latency_ns: u64,
-    /// Largest wake-up latency so far [ns] (realtime).
+    /// Largest wake-up latency so far \[ns\] (realtime).
     pub max_wakeup_latency_ns: u64,
     /// Realtime overruns caused by the operating system: the loop woke up too late to finish
     /// the period's work in time.
@@ -233,9 +233,9 @@ pub struct PlantState {
     pub period_index: u64,
     /// Plant step index = k × steps per period.
     pub step_index: u64,
-    /// Simulated time = step index × dt [s].
+    /// Simulated time = step index × dt \[s\].
     pub sim_time_s: f64,
-    /// Plant's CLOCK_MONOTONIC when the state was published [ns].
+    /// Plant's CLOCK_MONOTONIC when the state was published \[ns\].
     pub publish_monotonic_ns: u64,
     /// See [`plant_flags`].
     pub plant_flags: u32,

@@ -39,9 +39,9 @@ pub struct StructLayout {
     pub name: &'static str,
     /// iceoryx2 type name (`#[type_name]`).
     pub type_name: String,
-    /// `size_of` [bytes].
+    /// `size_of` \[bytes\].
     pub size: usize,
-    /// `align_of` [bytes].
+    /// `align_of` \[bytes\].
     pub align: usize,
     /// Every field, in declaration order.
     pub fields: Vec<FieldLayout>,

@@ -13,6 +13,9 @@ use std::f64::consts::TAU;
 
 /// Anti-sway positioning of trolley and slewing.
 #[derive(Debug, Parser)]
+// These doc comments are the `--help` text, which clap prints verbatim: units stay `[s]` (an
+// escaped `\[s\]` would show its backslashes there), so rustdoc's link check is off here.
+#[allow(rustdoc::broken_intra_doc_links)]
 struct Args {
     #[command(flatten)]
     common: CommonArgs,

@@ -7,6 +7,9 @@ use crane_examples::{exit_code, run_and_print, CommonArgs};
 
 /// V/f control of both drives.
 #[derive(Debug, Parser)]
+// These doc comments are the `--help` text, which clap prints verbatim: units stay `[s]` (an
+// escaped `\[s\]` would show its backslashes there), so rustdoc's link check is off here.
+#[allow(rustdoc::broken_intra_doc_links)]
 struct Args {
     #[command(flatten)]
     common: CommonArgs,

@@ -18,9 +18,9 @@ use std::time::{Duration, Instant};
 pub struct BenchFigure {
     /// The percentile, as printed: `p50`, `p99`, `p99.9`.
     pub percentile: &'static str,
-    /// Median over the repeats [µs].
+    /// Median over the repeats \[µs\].
     pub measured_us: f64,
-    /// Upper limit (`max-...-us`) [µs]; `None`: reported only.
+    /// Upper limit (`max-...-us`) \[µs\]; `None`: reported only.
     pub max_us: Option<f64>,
     /// Round trips per repeat and repeats.
     pub round_trips: u64,

@@ -74,9 +74,9 @@ pub enum Expectation {
     Signal {
         /// Trace column name with unit, e.g. `derrick_speed[rad/s]`.
         signal: String,
-        /// Window start [s].
+        /// Window start \[s\].
         after_s: f64,
-        /// Window end [s].
+        /// Window end \[s\].
         before_s: f64,
         /// What is compared.
         of: Statistic,
@@ -175,7 +175,7 @@ pub enum Measured {
         /// Largest.
         max: f64,
     },
-    /// The first trip: drive and simulated time [s]; `None`: no trip.
+    /// The first trip: drive and simulated time \[s\]; `None`: no trip.
     Trip(Option<(&'static str, f64)>),
     /// Nothing to measure (a missing key, an empty window): why.
     Missing(String),

@@ -1,7 +1,7 @@
 //! Scenario checks: a TOML file says how the plant runs, with which controller, which faults
 //! come when, and what the run must show ([`scenario`], [`expect`]); `crane-plant check` runs
 //! scenario files as real processes ([`run`]), with the closed-loop latency of the controller
-//! when a scenario asks for it ([`bench`]), and writes JUnit XML ([`junit`]). The same
+//! when a scenario asks for it ([`mod@bench`]), and writes JUnit XML ([`junit`]). The same
 //! scenario runs in-process with any SDK [`Controller`] through [`run_in_process`], for
 //! `cargo test`:
 //!

@@ -52,7 +52,7 @@ pub struct ScenarioOutcome {
     /// The `[bench]` figures (empty without `[bench]`, or when the bench did not run or
     /// failed: then an error says why).
     pub bench: Vec<BenchFigure>,
-    /// Wall time of the run [s].
+    /// Wall time of the run \[s\].
     pub wall_s: f64,
     /// The run's files (process runs only).
     pub artifacts: Option<Artifacts>,

@@ -91,30 +91,30 @@ pub enum Event {
     /// The load mass becomes `kg`.
     #[serde(rename_all = "kebab-case")]
     LoadMass {
-        /// Simulated time [s].
+        /// Simulated time \[s\].
         at_s: f64,
-        /// New load mass [kg].
+        /// New load mass \[kg\].
         kg: f64,
     },
     /// Wind on the slewing part and the load (all zero ends it).
     #[serde(rename_all = "kebab-case")]
     Wind {
-        /// Simulated time [s].
+        /// Simulated time \[s\].
         at_s: f64,
         /// Torque on the slewing part [N·m].
         #[serde(default)]
         torque_nm: f64,
-        /// Radial force on the load, outward positive [N].
+        /// Radial force on the load, outward positive \[N\].
         #[serde(default)]
         radial_n: f64,
-        /// Tangential force on the load [N].
+        /// Tangential force on the load \[N\].
         #[serde(default)]
         tangential_n: f64,
     },
     /// Inverter phase a of a drive opens (or is restored).
     #[serde(rename_all = "kebab-case")]
     PhaseLoss {
-        /// Simulated time [s].
+        /// Simulated time \[s\].
         at_s: f64,
         /// Which drive.
         drive: Drive,
@@ -125,50 +125,50 @@ pub enum Event {
     /// DC-link voltage of a drive.
     #[serde(rename_all = "kebab-case")]
     DcLink {
-        /// Simulated time [s].
+        /// Simulated time \[s\].
         at_s: f64,
         /// Which drive.
         drive: Drive,
-        /// DC-link voltage [V].
+        /// DC-link voltage \[V\].
         volts: f64,
     },
     /// Encoder fault of a drive.
     #[serde(rename_all = "kebab-case")]
     Encoder {
-        /// Simulated time [s].
+        /// Simulated time \[s\].
         at_s: f64,
         /// Which drive.
         drive: Drive,
         /// Health.
         mode: EncoderMode,
-        /// Noise σ [rad] (mode `noisy`).
+        /// Noise σ \[rad\] (mode `noisy`).
         #[serde(default)]
         sigma_rad: f64,
     },
     /// Current-sensor offsets of a drive.
     #[serde(rename_all = "kebab-case")]
     CurrentOffset {
-        /// Simulated time [s].
+        /// Simulated time \[s\].
         at_s: f64,
         /// Which drive.
         drive: Drive,
-        /// Offset on phase a [A].
+        /// Offset on phase a \[A\].
         #[serde(default)]
         phase_a_a: f64,
-        /// Offset on phase b [A].
+        /// Offset on phase b \[A\].
         #[serde(default)]
         phase_b_a: f64,
     },
     /// Every injected fault cleared.
     #[serde(rename_all = "kebab-case")]
     ClearFaults {
-        /// Simulated time [s].
+        /// Simulated time \[s\].
         at_s: f64,
     },
 }
 
 impl Event {
-    /// Simulated time of the event [s].
+    /// Simulated time of the event \[s\].
     pub fn at_s(&self) -> f64 {
         match *self {
             Event::LoadMass { at_s, .. }
@@ -287,11 +287,11 @@ pub struct BenchSpec {
     /// Repeats (`bench latency --repeat`); the figures are the medians over them.
     #[serde(default = "default_repeat")]
     pub repeat: u64,
-    /// The scenario fails when the median p50 round trip exceeds this [µs].
+    /// The scenario fails when the median p50 round trip exceeds this \[µs\].
     pub max_p50_us: Option<f64>,
-    /// The scenario fails when the median p99 round trip exceeds this [µs].
+    /// The scenario fails when the median p99 round trip exceeds this \[µs\].
     pub max_p99_us: Option<f64>,
-    /// The scenario fails when the median p99.9 round trip exceeds this [µs].
+    /// The scenario fails when the median p99.9 round trip exceeds this \[µs\].
     pub max_p999_us: Option<f64>,
 }
 
@@ -309,7 +309,7 @@ fn default_repeat() -> u64 {
 }
 
 impl BenchSpec {
-    /// The figures of `bench latency` it reads, each with its upper limit [µs]: (percentile as
+    /// The figures of `bench latency` it reads, each with its upper limit \[µs\]: (percentile as
     /// printed, key under `latency.controller`, limit).
     pub fn figures(&self) -> [(&'static str, &'static str, Option<f64>); 3] {
         [
@@ -371,17 +371,17 @@ pub struct Scenario {
     pub path: PathBuf,
     /// What it checks, in words.
     pub name: String,
-    /// Simulated duration [s].
+    /// Simulated duration \[s\].
     pub duration_s: f64,
     /// Clock mode.
     pub clock: Clock,
     /// Parameter overlay (absolute, or relative to the working directory).
     pub config: Option<PathBuf>,
-    /// Wall-time limit of the run [s].
+    /// Wall-time limit of the run \[s\].
     pub timeout_s: f64,
-    /// The plant's command timeout [ms] (`serve --command-timeout-ms`).
+    /// The plant's command timeout \[ms\] (`serve --command-timeout-ms`).
     pub command_timeout_ms: f64,
-    /// Trace sample rate [Hz].
+    /// Trace sample rate \[Hz\].
     pub trace_rate_hz: f64,
     /// The controller process (`None`: the scenario runs in-process only, with
     /// [`super::run_in_process`]).
@@ -394,7 +394,7 @@ pub struct Scenario {
     pub bench: Option<BenchSpec>,
 }
 
-/// Default wall-time limit of a scenario [s]: generous, only a hang comes near it.
+/// Default wall-time limit of a scenario \[s\]: generous, only a hang comes near it.
 pub const DEFAULT_TIMEOUT_S: f64 = 300.0;
 
 impl Scenario {

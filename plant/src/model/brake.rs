@@ -34,8 +34,8 @@ pub struct BrakeTimer {
 }
 
 impl BrakeTimer {
-    /// An engaged brake with delays `engage_s`, `release_s` [s], counted in whole plant steps
-    /// of `dt` [s].
+    /// An engaged brake with delays `engage_s`, `release_s` \[s\], counted in whole plant steps
+    /// of `dt` \[s\].
     pub fn new(engage_s: f64, release_s: f64, dt: f64) -> Self {
         Self {
             state: BrakeState::Engaged,

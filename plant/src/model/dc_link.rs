@@ -19,25 +19,25 @@ pub struct DcLinkParams {
     /// One DC link shared by both inverters (common DC bus: capacitances add, one rectifier
     /// and one chopper); false: one link per drive.
     pub shared: bool,
-    /// Link capacitance of one inverter [F].
+    /// Link capacitance of one inverter \[F\].
     pub capacitance_f: f64,
-    /// Supply line inductance per phase (grid plus line reactor) [H].
+    /// Supply line inductance per phase (grid plus line reactor) \[H\].
     pub line_inductance_h: f64,
-    /// Supply line resistance per phase [Ω].
+    /// Supply line resistance per phase \[Ω\].
     pub line_resistance_ohm: f64,
-    /// Forward voltage of one rectifier or freewheeling diode [V].
+    /// Forward voltage of one rectifier or freewheeling diode \[V\].
     pub diode_forward_voltage_v: f64,
     /// Brake chopper fitted and active.
     pub chopper_enabled: bool,
-    /// Link voltage at which the chopper switches its resistor on [V].
+    /// Link voltage at which the chopper switches its resistor on \[V\].
     pub chopper_on_v: f64,
-    /// Link voltage below which it switches it off again [V].
+    /// Link voltage below which it switches it off again \[V\].
     pub chopper_off_v: f64,
-    /// Braking resistor [Ω].
+    /// Braking resistor \[Ω\].
     pub chopper_resistance_ohm: f64,
-    /// Over-voltage trip level [V] (latched fault of every drive on the link).
+    /// Over-voltage trip level \[V\] (latched fault of every drive on the link).
     pub overvoltage_trip_v: f64,
-    /// Under-voltage trip level [V] (latched fault of the running drives on the link).
+    /// Under-voltage trip level \[V\] (latched fault of the running drives on the link).
     pub undervoltage_trip_v: f64,
 }
 
@@ -62,23 +62,23 @@ impl Default for DcLinkParams {
 /// Coefficients of one link (what the derivative needs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LinkCoefficients {
-    /// Capacitance [F] (0 for the unused second link of a shared bus).
+    /// Capacitance \[F\] (0 for the unused second link of a shared bus).
     pub capacitance: f64,
-    /// DC-side inductance L_d = 2·L_s [H].
+    /// DC-side inductance L_d = 2·L_s \[H\].
     pub inductance: f64,
-    /// DC-side resistance R_d = 2·R_s [Ω].
+    /// DC-side resistance R_d = 2·R_s \[Ω\].
     pub resistance: f64,
-    /// Commutation resistance R_c = 3·ω·L_s/π [Ω] (lossless).
+    /// Commutation resistance R_c = 3·ω·L_s/π \[Ω\] (lossless).
     pub commutation: f64,
-    /// Two diodes' forward drop 2·V_f [V].
+    /// Two diodes' forward drop 2·V_f \[V\].
     pub diode_drop: f64,
-    /// 1 / R_ch [S] (0 without chopper).
+    /// 1 / R_ch \[S\] (0 without chopper).
     pub chopper_conductance: f64,
-    /// R_d + R_c [Ω], precomputed.
+    /// R_d + R_c \[Ω\], precomputed.
     total_resistance: f64,
 }
 
-/// Power flows of one link at one instant [W] and its state rates.
+/// Power flows of one link at one instant \[W\] and its state rates.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LinkRates {
     /// du_dc/dt [V/s].
@@ -96,7 +96,7 @@ pub struct LinkRates {
 }
 
 impl LinkCoefficients {
-    /// Coefficients for a link of `capacitance` [F] at supply angular frequency `omega`.
+    /// Coefficients for a link of `capacitance` \[F\] at supply angular frequency `omega`.
     pub fn new(p: &DcLinkParams, capacitance: f64, omega: f64) -> Self {
         let resistance = 2.0 * p.line_resistance_ohm;
         let commutation = 3.0 * omega * p.line_inductance_h / std::f64::consts::PI;
@@ -115,8 +115,8 @@ impl LinkCoefficients {
         }
     }
 
-    /// Rates of a link at voltage `u` [V] and rectifier current `i_r` [A], fed by a rectifier
-    /// of source `e_r` [V], loaded by the inverters with the current `i_load` [A] (negative:
+    /// Rates of a link at voltage `u` \[V\] and rectifier current `i_r` \[A\], fed by a rectifier
+    /// of source `e_r` \[V\], loaded by the inverters with the current `i_load` \[A\] (negative:
     /// regeneration) and the chopper when `chopper_on`.
     #[inline(always)]
     pub fn rates(&self, u: f64, i_r: f64, e_r: f64, i_load: f64, chopper_on: bool) -> LinkRates {
@@ -144,7 +144,7 @@ impl LinkCoefficients {
         }
     }
 
-    /// Energy stored in the capacitor and the line inductance [J].
+    /// Energy stored in the capacitor and the line inductance \[J\].
     pub fn stored_energy(&self, u: f64, i_r: f64) -> f64 {
         if self.capacitance == 0.0 {
             return 0.0;
@@ -163,7 +163,7 @@ pub struct LinkSwitches {
     duty: f64,
     current_sum: f64,
     current_mean: f64,
-    /// Rectifier source e_r [V] (lowered by an injected supply sag).
+    /// Rectifier source e_r \[V\] (lowered by an injected supply sag).
     pub source_v: f64,
 }
 
@@ -210,7 +210,7 @@ impl LinkSwitches {
         self.current_sum = 0.0;
     }
 
-    /// Mean rectifier current over the last control period (at the ends of its steps) [A].
+    /// Mean rectifier current over the last control period (at the ends of its steps) \[A\].
     pub fn mean_current(&self) -> f64 {
         self.current_mean
     }

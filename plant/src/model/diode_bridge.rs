@@ -79,11 +79,11 @@ fn rail_voltage(c: &Conduction, u_dc: f64, v_f: f64) -> Ab {
 pub struct BridgeOutput {
     /// di1/dt [A/s].
     pub di1: Ab,
-    /// Terminal voltage (αβ) [V].
+    /// Terminal voltage (αβ) \[V\].
     pub voltage: Ab,
-    /// Power the diodes dissipate, V_f·Σ s_k·i_k [W].
+    /// Power the diodes dissipate, V_f·Σ s_k·i_k \[W\].
     pub diode_loss: f64,
-    /// Current drawn from the DC link, (1/2)·Σ s_k·i_k·(−1) [A] (negative: charging it).
+    /// Current drawn from the DC link, (1/2)·Σ s_k·i_k·(−1) \[A\] (negative: charging it).
     pub link_current: f64,
 }
 

@@ -55,9 +55,9 @@ pub struct Transmitted {
     /// Generalised drive force on the driven coordinate (α or β) [N·m], acting on the lumped
     /// inertia I = I_m + u²·J_r.
     pub load_torque: f64,
-    /// Gear loss [W] (≥ 0).
+    /// Gear loss \[W\] (≥ 0).
     pub gear_loss: f64,
-    /// Holding brake loss [W] (≥ 0).
+    /// Holding brake loss \[W\] (≥ 0).
     pub brake_loss: f64,
 }
 
@@ -111,7 +111,7 @@ impl DriveTrain {
         }
     }
 
-    /// Gear efficiency e for a gear power P₀ [W] (η motoring, 1/η back-driven).
+    /// Gear efficiency e for a gear power P₀ \[W\] (η motoring, 1/η back-driven).
     pub fn efficiency(&self, power_w: f64) -> f64 {
         let as_ = self.eff_a * (power_w * self.inv_power_scale).tanh();
         (1.0 + as_) / (1.0 - as_)

@@ -6,7 +6,7 @@ use super::plant::Plant;
 use super::state::DriveId;
 
 impl Plant {
-    /// The load mass in force [kg].
+    /// The load mass in force \[kg\].
     pub fn load_mass(&self) -> f64 {
         self.model.mech.m
     }
@@ -36,7 +36,7 @@ impl Plant {
         self.inverters[d.index()].set_phase_a_open(open);
     }
 
-    /// A supply sag (or its recovery) on a drive's DC link: the link is set to `v` [V]
+    /// A supply sag (or its recovery) on a drive's DC link: the link is set to `v` \[V\]
     /// (finite, > 0) at once and the rectifier's source to the value that holds it there at
     /// no load; the capacitor's energy change is booked as external work. With a shared link
     /// both drives see it.
@@ -48,7 +48,7 @@ impl Plant {
         true
     }
 
-    /// The load mass of the parameters [kg].
+    /// The load mass of the parameters \[kg\].
     pub fn nominal_load_mass(&self) -> f64 {
         self.params.crane.load_mass_kg
     }

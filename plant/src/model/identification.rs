@@ -23,15 +23,15 @@ use std::f64::consts::PI;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct CatalogData {
-    /// Rated mechanical output power [W].
+    /// Rated mechanical output power \[W\].
     pub rated_power_w: f64,
-    /// Rated speed [rpm].
+    /// Rated speed \[rpm\].
     pub rated_speed_rpm: f64,
     /// Pole pairs (synchronous speed = 60·f/p rpm).
     pub pole_pairs: u32,
-    /// Supply frequency [Hz].
+    /// Supply frequency \[Hz\].
     pub frequency_hz: f64,
-    /// Rated line-to-line voltage, rms [V]; the winding is taken as star-connected.
+    /// Rated line-to-line voltage, rms \[V\]; the winding is taken as star-connected.
     pub line_voltage_v: f64,
     /// Breakdown torque [N·m]; if zero, `breakdown_ratio` × rated torque is used.
     pub breakdown_torque_nm: f64,
@@ -47,7 +47,7 @@ pub struct CatalogData {
     pub iron_loss_share: f64,
     /// Share of the rated losses that is friction and windage, 0..1 (modelled by k_fw).
     pub friction_windage_share: f64,
-    /// Rated current, rms [A], only compared with the fit; if zero,
+    /// Rated current, rms \[A\], only compared with the fit; if zero,
     /// P_n/(3·U·η_n·cos φ_n) is used.
     pub rated_current_a: f64,
 }
@@ -75,7 +75,7 @@ impl CatalogData {
         }
     }
 
-    /// Rated losses L = P_n/η_n − P_n [W].
+    /// Rated losses L = P_n/η_n − P_n \[W\].
     pub fn rated_losses(&self) -> f64 {
         self.rated_power_w / self.efficiency - self.rated_power_w
     }
@@ -117,7 +117,7 @@ impl CatalogData {
         2.0 * PI * self.frequency_hz
     }
 
-    /// Phase voltage, rms [V].
+    /// Phase voltage, rms \[V\].
     pub fn phase_voltage(&self) -> f64 {
         self.line_voltage_v / 3f64.sqrt()
     }
@@ -187,7 +187,7 @@ impl Compared {
 pub struct RatedPoint {
     /// Shaft torque at rated speed [N·m].
     pub torque_nm: Compared,
-    /// Terminal current at rated speed, rms [A].
+    /// Terminal current at rated speed, rms \[A\].
     pub current_a: Compared,
     /// Efficiency at rated speed (shaft power / electrical input power).
     pub efficiency: Compared,
@@ -195,7 +195,7 @@ pub struct RatedPoint {
     pub power_factor: Compared,
     /// Breakdown (pull-out) torque at the shaft [N·m].
     pub breakdown_torque_nm: Compared,
-    /// Shaft power at rated speed [W].
+    /// Shaft power at rated speed \[W\].
     pub output_power_w: Compared,
 }
 
@@ -204,19 +204,19 @@ pub struct RatedPoint {
 pub struct MotorFit {
     /// The fitted parameters.
     pub params: MotorParams,
-    /// Leakage reactance at rated frequency X1 (= X2') [Ω].
+    /// Leakage reactance at rated frequency X1 (= X2') \[Ω\].
     pub leakage_reactance_ohm: f64,
-    /// Magnetising reactance [Ω].
+    /// Magnetising reactance \[Ω\].
     pub magnetising_reactance_ohm: f64,
     /// Slip at breakdown.
     pub breakdown_slip: f64,
-    /// Losses at the rated point [W]: stator copper, rotor copper, iron, friction and windage.
+    /// Losses at the rated point \[W\]: stator copper, rotor copper, iron, friction and windage.
     pub rated_losses_w: RatedLosses,
     /// Each catalog quantity against the fitted model.
     pub rated_point: RatedPoint,
 }
 
-/// Loss split of the fitted model at the rated point [W].
+/// Loss split of the fitted model at the rated point \[W\].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RatedLosses {
     /// Stator copper (3·I1²·R1).

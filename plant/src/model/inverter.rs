@@ -107,17 +107,17 @@ impl InverterStage {
         }
     }
 
-    /// Largest voltage magnitude it applies [V].
+    /// Largest voltage magnitude it applies \[V\].
     pub fn voltage_limit(&self) -> f64 {
         self.limit
     }
 
-    /// DC-link voltage the limit was last set from [V].
+    /// DC-link voltage the limit was last set from \[V\].
     pub fn dc_link_voltage(&self) -> f64 {
         self.dc_link
     }
 
-    /// Take the DC-link voltage `v` [V] measured at the start of a control period: the
+    /// Take the DC-link voltage `v` \[V\] measured at the start of a control period: the
     /// voltage limit u_dc/√3 of the next command follows it. (Within the period the model
     /// limits the applied voltage to the actual link voltage.)
     #[inline(always)]
@@ -256,7 +256,7 @@ impl InverterStage {
 /// What the stage applies to the stator terminals during a step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StageOutput {
-    /// The modulator's voltage, held, rotating or from duty cycles [V].
+    /// The modulator's voltage, held, rotating or from duty cycles \[V\].
     Voltage(Waveform),
     /// Switching inverter between two edges: each leg on a rail (or on a diode in dead time).
     Legs(Legs),
@@ -265,8 +265,8 @@ pub enum StageOutput {
 }
 
 impl StageOutput {
-    /// Terminal voltage of a running stage at link voltage `u_dc` [V] and simulated time `t`
-    /// [s] (a held vector does not depend on `t`): the held vector, scaled onto the circle
+    /// Terminal voltage of a running stage at link voltage `u_dc` \[V\] and simulated time `t`
+    /// \[s\] (a held vector does not depend on `t`): the held vector, scaled onto the circle
     /// u_dc/√3 if it lies outside (the modulator saturates). `None` while switched off (the
     /// diode bridge decides).
     #[inline(always)]

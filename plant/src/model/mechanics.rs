@@ -31,9 +31,9 @@ pub(super) fn saturating_tanh(x: f64) -> f64 {
 /// Precomputed mechanical coefficients.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CraneMechanics {
-    /// Load mass m [kg].
+    /// Load mass m \[kg\].
     pub m: f64,
-    /// Trolley mass m3 [kg].
+    /// Trolley mass m3 \[kg\].
     pub m3: f64,
     /// I1 [kg·m²].
     pub i1: f64,
@@ -49,9 +49,9 @@ pub struct CraneMechanics {
     pub c3: f64,
     /// b3 [N·s/m].
     pub b3: f64,
-    /// Drum radius r [m].
+    /// Drum radius r \[m\].
     pub r: f64,
-    /// Suspension length H [m].
+    /// Suspension length H \[m\].
     pub h: f64,
     /// Gravity g [m/s²].
     pub g: f64,
@@ -59,7 +59,7 @@ pub struct CraneMechanics {
     pub m2: f64,
     /// 1/ω_s of the slewing friction [s/rad].
     pub inv_ws: f64,
-    /// Trolley resistance W [N].
+    /// Trolley resistance W \[N\].
     pub w: f64,
     /// 1/v_s of the trolley friction [s/m].
     pub inv_vs: f64,
@@ -81,16 +81,16 @@ pub struct CraneMechanics {
 pub struct Disturbance {
     /// Wind torque on the slewing part about the crane axis [N·m].
     pub slewing_torque_nm: f64,
-    /// Wind force on the load along the radius (outward positive) [N].
+    /// Wind force on the load along the radius (outward positive) \[N\].
     pub load_radial_force_n: f64,
-    /// Wind force on the load tangential, in the direction of increasing ψ [N].
+    /// Wind force on the load tangential, in the direction of increasing ψ \[N\].
     pub load_tangential_force_n: f64,
 }
 
 /// Generalised coordinates and rates, in the state's order.
 pub type Coordinates = [f64; DOF];
 
-/// Power flows of the mechanics at one instant [W].
+/// Power flows of the mechanics at one instant \[W\].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MechanicalPowers {
     /// Rayleigh dissipation b1(α̇−φ̇)² + b3(rβ̇−ż)².
@@ -132,7 +132,7 @@ impl CraneMechanics {
         }
     }
 
-    /// Change the load mass m [kg] (and the coefficients that depend on it).
+    /// Change the load mass m \[kg\] (and the coefficients that depend on it).
     pub fn set_load_mass(&mut self, kg: f64) {
         self.m = kg;
         self.k_pend = kg * self.g / self.h;
@@ -146,7 +146,7 @@ impl CraneMechanics {
         self.c1 * (q[idx::ALPHA] - q[idx::PHI]) + self.b1 * (v[idx::ALPHA] - v[idx::PHI])
     }
 
-    /// Elastic-viscous force in the derricking rope C3(rβ−z) + b3(rβ̇−ż) [N].
+    /// Elastic-viscous force in the derricking rope C3(rβ−z) + b3(rβ̇−ż) \[N\].
     #[inline(always)]
     pub fn rope_force(&self, q: &Coordinates, v: &Coordinates) -> f64 {
         self.c3 * (self.r * q[idx::BETA] - q[idx::Z])
@@ -239,7 +239,7 @@ impl CraneMechanics {
         (self.solve_accelerations(q, &f), powers)
     }
 
-    /// Kinetic energy T [J].
+    /// Kinetic energy T \[J\].
     pub fn kinetic_energy(&self, q: &Coordinates, v: &Coordinates) -> f64 {
         let (x, z) = (q[idx::X], q[idx::Z]);
         0.5 * (self.i1 * v[idx::ALPHA].powi(2)
@@ -249,7 +249,7 @@ impl CraneMechanics {
             + self.i3 * v[idx::BETA].powi(2))
     }
 
-    /// Potential energy V [J]: drive elasticities and the pendulum (m·g/2H)·d².
+    /// Potential energy V \[J\]: drive elasticities and the pendulum (m·g/2H)·d².
     pub fn potential_energy(&self, q: &Coordinates) -> f64 {
         let (x, z) = (q[idx::X], q[idx::Z]);
         let tw = q[idx::ALPHA] - q[idx::PHI];
@@ -267,17 +267,17 @@ impl CraneMechanics {
     }
 }
 
-/// Sway angle along the boom ≈ (z − x)/H [rad].
+/// Sway angle along the boom ≈ (z − x)/H \[rad\].
 pub fn sway_along_boom(q: &Coordinates, h: f64) -> f64 {
     (q[idx::Z] - q[idx::X]) / h
 }
 
-/// Sway angle perpendicular to the boom ≈ x·(φ − ψ)/H [rad].
+/// Sway angle perpendicular to the boom ≈ x·(φ − ψ)/H \[rad\].
 pub fn sway_perpendicular(q: &Coordinates, h: f64) -> f64 {
     q[idx::X] * (q[idx::PHI] - q[idx::PSI]) / h
 }
 
-/// Total sway angle ϑ = d/H [rad], from the exact horizontal distance d between trolley and
+/// Total sway angle ϑ = d/H \[rad\], from the exact horizontal distance d between trolley and
 /// load, d² = z² + x² − 2zx·cos(φ − ψ). (The paper's equation (1) is a small-angle expansion of
 /// this whose cross term carries a sign typo.)
 pub fn sway_total(q: &Coordinates, h: f64) -> f64 {

@@ -27,18 +27,18 @@ pub enum CommandMode {
 /// A voltage vector of constant magnitude rotating at constant speed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Phasor {
-    /// Magnitude |u| [V] (amplitude-invariant αβ frame: the phase peak voltage).
+    /// Magnitude |u| \[V\] (amplitude-invariant αβ frame: the phase peak voltage).
     pub amplitude_v: f64,
-    /// Angle θ₀ at `epoch_s` [rad].
+    /// Angle θ₀ at `epoch_s` \[rad\].
     pub angle_rad: f64,
     /// Electrical angular speed ω [rad/s] (positive: α towards β).
     pub speed_rad_s: f64,
-    /// t₀: the simulated time at which the angle is θ₀ [s] (the start of the answered period).
+    /// t₀: the simulated time at which the angle is θ₀ \[s\] (the start of the answered period).
     pub epoch_s: f64,
 }
 
 impl Phasor {
-    /// The vector at simulated time `t` [s]: |u|·(cos θ, sin θ), θ = θ₀ + ω·(t − t₀). Measured
+    /// The vector at simulated time `t` \[s\]: |u|·(cos θ, sin θ), θ = θ₀ + ω·(t − t₀). Measured
     /// from t₀, so the angle keeps its resolution in long runs.
     #[inline(always)]
     pub fn at(&self, t: f64) -> Ab {
@@ -66,7 +66,7 @@ impl Phasor {
 /// A voltage reference as the inverter stage takes it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum VoltageReference {
-    /// u_α, u_β [V], held.
+    /// u_α, u_β \[V\], held.
     AlphaBetaHold(Ab),
     /// A rotating vector.
     RotatingPhasor(Phasor),
@@ -129,7 +129,7 @@ impl VoltageReference {
         }
     }
 
-    /// The reference limited to a voltage magnitude `limit` [V], and whether it was limited.
+    /// The reference limited to a voltage magnitude `limit` \[V\], and whether it was limited.
     /// αβ vectors and phasor amplitudes are scaled down to the limit (the direction kept);
     /// duty cycles in 0..1 are within what the DC link can apply by construction (the
     /// hexagon), so they are never limited.
@@ -181,7 +181,7 @@ pub fn duty_to_alpha_beta(d: [f64; 3], dc_link_v: f64) -> Ab {
 /// The terminal voltage law of a running inverter over a step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Waveform {
-    /// Constant over the step [V].
+    /// Constant over the step \[V\].
     Held(Ab),
     /// Rotating continuously.
     Rotating(Phasor),
@@ -190,7 +190,7 @@ pub enum Waveform {
 }
 
 impl Waveform {
-    /// The same law with its time dependence evaluated at `t` [s]: a rotating vector becomes the
+    /// The same law with its time dependence evaluated at `t` \[s\]: a rotating vector becomes the
     /// held vector it is at `t` (its angle's sin/cos computed once here, not in each RK4 stage
     /// at that time); held vectors and duty cycles do not depend on time. `frozen_at(t)` applies
     /// bit-identically what `self` applies at `t`.
@@ -212,7 +212,7 @@ impl Waveform {
         }
     }
 
-    /// The voltage at simulated time `t` [s] and actual DC-link voltage `u_dc` [V], where a
+    /// The voltage at simulated time `t` \[s\] and actual DC-link voltage `u_dc` \[V\], where a
     /// vector reference (held or rotating) saturates onto the circle `limit_per_volt`·u_dc
     /// (the modulator's linear range, 1/√3 for SVPWM). Duty cycles need no limit: their
     /// average voltage lies in the hexagon the link can apply and follows the link voltage.

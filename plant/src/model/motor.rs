@@ -23,17 +23,17 @@ pub type Ab = [f64; 2];
 pub struct MotorParams {
     /// Pole pairs p (MTH 112-6: 6 poles, p = 3).
     pub pole_pairs: u32,
-    /// Stator resistance R1 [Ω].
+    /// Stator resistance R1 \[Ω\].
     pub stator_resistance_ohm: f64,
-    /// Rotor resistance referred to the stator R2' [Ω].
+    /// Rotor resistance referred to the stator R2' \[Ω\].
     pub rotor_resistance_ohm: f64,
-    /// Stator leakage inductance L1σ [H].
+    /// Stator leakage inductance L1σ \[H\].
     pub stator_leakage_inductance_h: f64,
-    /// Rotor leakage inductance referred to the stator L2σ' [H].
+    /// Rotor leakage inductance referred to the stator L2σ' \[H\].
     pub rotor_leakage_inductance_h: f64,
-    /// Magnetising (mutual) inductance L12 [H].
+    /// Magnetising (mutual) inductance L12 \[H\].
     pub mutual_inductance_h: f64,
-    /// Iron-loss conductance G_fe per phase, at the stator terminals [S] (0: no iron loss):
+    /// Iron-loss conductance G_fe per phase, at the stator terminals \[S\] (0: no iron loss):
     /// iron loss (3/2)·G_fe·|u|², drawn from the supply in addition to the winding current.
     #[serde(default)]
     pub iron_loss_conductance_s: f64,
@@ -48,21 +48,21 @@ pub struct MotorParams {
 pub struct InductionMachine {
     /// Pole pairs as a float.
     pub p: f64,
-    /// R1 [Ω].
+    /// R1 \[Ω\].
     pub r1: f64,
-    /// R2' [Ω].
+    /// R2' \[Ω\].
     pub r2: f64,
-    /// L1 = L1σ + L12 [H].
+    /// L1 = L1σ + L12 \[H\].
     pub l1: f64,
-    /// L2 = L2σ + L12 [H].
+    /// L2 = L2σ + L12 \[H\].
     pub l2: f64,
-    /// L12 [H].
+    /// L12 \[H\].
     pub l12: f64,
-    /// σ·L1 = L1 − L12²/L2, the transient stator inductance [H].
+    /// σ·L1 = L1 − L12²/L2, the transient stator inductance \[H\].
     pub sigma_l1: f64,
     /// Rotor coupling factor k_r = L12 / L2.
     pub kr: f64,
-    /// Iron-loss conductance G_fe [S].
+    /// Iron-loss conductance G_fe \[S\].
     pub g_fe: f64,
     /// Friction and windage coefficient k_fw [N·m·s²/rad²].
     pub k_fw: f64,
@@ -137,7 +137,7 @@ impl InductionMachine {
         ]
     }
 
-    /// Electrical state derivatives for stator voltage `u` [V] and mechanical speed `omega_m`
+    /// Electrical state derivatives for stator voltage `u` \[V\] and mechanical speed `omega_m`
     /// [rad/s] of the rotor.
     #[inline(always)]
     pub fn rates(&self, i1: Ab, psi2: Ab, u: Ab, omega_m: f64) -> MotorRates {
@@ -161,14 +161,14 @@ impl InductionMachine {
         self.torque_coeff * (psi2[0] * i1[1] - psi2[1] * i1[0])
     }
 
-    /// Electrical input power [W] of the three phases: (3/2)·u·(i1 + G_fe·u), winding plus
+    /// Electrical input power \[W\] of the three phases: (3/2)·u·(i1 + G_fe·u), winding plus
     /// iron-loss current.
     #[inline(always)]
     pub fn input_power(&self, u: Ab, i1: Ab) -> f64 {
         1.5 * dot(u, i1) + self.iron_loss(u)
     }
 
-    /// Iron loss [W]: (3/2)·G_fe·|u|².
+    /// Iron loss \[W\]: (3/2)·G_fe·|u|².
     #[inline(always)]
     pub fn iron_loss(&self, u: Ab) -> f64 {
         self.iron_coeff * dot(u, u)
@@ -180,7 +180,7 @@ impl InductionMachine {
         self.k_fw * omega_m * omega_m.abs()
     }
 
-    /// Copper losses [W] of stator and rotor: (3/2)·R1|i1|² and (3/2)·R2|i2|².
+    /// Copper losses \[W\] of stator and rotor: (3/2)·R1|i1|² and (3/2)·R2|i2|².
     #[inline(always)]
     pub fn copper_losses(&self, i1: Ab, psi2: Ab) -> [f64; 2] {
         let i2 = self.rotor_current(i1, psi2);
@@ -190,7 +190,7 @@ impl InductionMachine {
         ]
     }
 
-    /// Stored magnetic energy [J]: (3/4)(ψ1·i1 + ψ2·i2).
+    /// Stored magnetic energy \[J\]: (3/4)(ψ1·i1 + ψ2·i2).
     pub fn magnetic_energy(&self, i1: Ab, psi2: Ab) -> f64 {
         let i2 = self.rotor_current(i1, psi2);
         let psi1 = [
@@ -201,7 +201,7 @@ impl InductionMachine {
     }
 }
 
-/// Steady state of the T-equivalent circuit at one slip, for phase voltage `u_phase_rms` [V]
+/// Steady state of the T-equivalent circuit at one slip, for phase voltage `u_phase_rms` \[V\]
 /// at supply angular frequency `omega1` [rad/s] (reactances X = ω1·L).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SteadyState {
@@ -209,11 +209,11 @@ pub struct SteadyState {
     pub torque_nm: f64,
     /// Shaft torque: electromagnetic minus friction and windage [N·m].
     pub shaft_torque_nm: f64,
-    /// Terminal (line) current, winding plus iron-loss branch, rms [A].
+    /// Terminal (line) current, winding plus iron-loss branch, rms \[A\].
     pub stator_current_rms_a: f64,
     /// Power factor cos φ of the stator terminals.
     pub power_factor: f64,
-    /// Electrical input power [W] of the three phases (iron loss included).
+    /// Electrical input power \[W\] of the three phases (iron loss included).
     pub input_power_w: f64,
     /// Shaft power / input power.
     pub efficiency: f64,
@@ -273,7 +273,7 @@ impl InductionMachine {
         }
     }
 
-    /// Winding (not line) current of the T-circuit steady state, rms [A].
+    /// Winding (not line) current of the T-circuit steady state, rms \[A\].
     pub fn steady_state_winding_current(&self, u_phase_rms: f64, omega1: f64, s: f64) -> f64 {
         let x1 = omega1 * (self.l1 - self.l12);
         let x2 = omega1 * (self.l2 - self.l12);

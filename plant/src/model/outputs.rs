@@ -9,17 +9,17 @@ use super::state::{idx, rotor_flux, stator_current, DriveId, DOF};
 /// One drive at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct DriveOutputs {
-    /// Stator current i1 (α, β) [A].
+    /// Stator current i1 (α, β) \[A\].
     pub stator_current: Ab,
-    /// Rotor flux linkage ψ2 (α, β) [Wb].
+    /// Rotor flux linkage ψ2 (α, β) \[Wb\].
     pub rotor_flux: Ab,
-    /// Terminal voltage applied by the inverter (α, β) [V].
+    /// Terminal voltage applied by the inverter (α, β) \[V\].
     pub voltage: Ab,
     /// Electromagnetic torque [N·m].
     pub torque_nm: f64,
-    /// Electrical input power (3/2)·u·i [W].
+    /// Electrical input power (3/2)·u·i \[W\].
     pub power_w: f64,
-    /// Mechanical rotor angle [rad] (unwrapped).
+    /// Mechanical rotor angle \[rad\] (unwrapped).
     pub rotor_angle_rad: f64,
     /// Mechanical rotor speed [rad/s].
     pub rotor_speed_rad_s: f64,
@@ -32,23 +32,23 @@ pub struct CraneOutputs {
     pub q: [f64; DOF],
     /// Their rates.
     pub v: [f64; DOF],
-    /// Sway along the boom (z − x)/H [rad].
+    /// Sway along the boom (z − x)/H \[rad\].
     pub sway_along_rad: f64,
-    /// Sway perpendicular to the boom x(φ − ψ)/H [rad].
+    /// Sway perpendicular to the boom x(φ − ψ)/H \[rad\].
     pub sway_perpendicular_rad: f64,
-    /// Total sway angle ϑ = d/H from the exact trolley–load distance [rad].
+    /// Total sway angle ϑ = d/H from the exact trolley–load distance \[rad\].
     pub sway_total_rad: f64,
-    /// Elastic-viscous rope force C3(rβ−z) + b3(rβ̇−ż) [N].
+    /// Elastic-viscous rope force C3(rβ−z) + b3(rβ̇−ż) \[N\].
     pub rope_force_n: f64,
     /// Elastic-viscous tower (slewing drive) torque C1(α−φ) + b1(α̇−φ̇) [N·m].
     pub tower_torque_nm: f64,
-    /// Rope elongation rβ − z [m].
+    /// Rope elongation rβ − z \[m\].
     pub rope_elongation_m: f64,
-    /// Tower twist (slewing drive torsion) α − φ [rad].
+    /// Tower twist (slewing drive torsion) α − φ \[rad\].
     pub tower_twist_rad: f64,
 }
 
-/// Energy bookkeeping since the initial state [J].
+/// Energy bookkeeping since the initial state \[J\].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EnergyBalance {
     /// Electrical energy drawn from the supply by the rectifiers.

@@ -30,9 +30,9 @@ pub struct PlantParams {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct SimulationParams {
-    /// Plant integration step [s] (RK4).
+    /// Plant integration step \[s\] (RK4).
     pub dt_s: f64,
-    /// Control period [s]: voltage commands are sampled and held (zero-order hold) over it.
+    /// Control period \[s\]: voltage commands are sampled and held (zero-order hold) over it.
     /// Must be an integer multiple of `dt-s`.
     pub control_period_s: f64,
 }
@@ -52,7 +52,7 @@ impl SimulationParams {
         (self.control_period_s / self.dt_s).round() as u32
     }
 
-    /// Plant steps in a duration [s] (rounded to the nearest step).
+    /// Plant steps in a duration \[s\] (rounded to the nearest step).
     pub fn steps_for(&self, duration_s: f64) -> u64 {
         (duration_s / self.dt_s).round() as u64
     }
@@ -62,9 +62,9 @@ impl SimulationParams {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct CraneParams {
-    /// Load mass m [kg].
+    /// Load mass m \[kg\].
     pub load_mass_kg: f64,
-    /// Trolley mass m3 [kg].
+    /// Trolley mass m3 \[kg\].
     pub trolley_mass_kg: f64,
     /// Slewing drive inertia reduced to the crane axis I1 [kg·m²], the paper's lumped value:
     /// includes the motor rotor (u1²·J_r, see `slewing-drive.rotor-inertia-kgm2`).
@@ -82,18 +82,18 @@ pub struct CraneParams {
     pub rope_stiffness_n_per_m: f64,
     /// Derricking rope damping b3 [N·s/m].
     pub rope_damping_ns_per_m: f64,
-    /// Drum radius r [m].
+    /// Drum radius r \[m\].
     pub drum_radius_m: f64,
-    /// Suspension (hoist rope) length H [m], constant.
+    /// Suspension (hoist rope) length H \[m\], constant.
     pub suspension_length_m: f64,
     /// Gravitational acceleration g [m/s²].
     pub gravity_m_per_s2: f64,
-    /// Initial outreach x0 = z0 [m] (not given by the paper).
+    /// Initial outreach x0 = z0 \[m\] (not given by the paper).
     pub initial_outreach_m: f64,
-    /// Trolley travel limit switches: innermost outreach [m] (the derricking drive trips when
+    /// Trolley travel limit switches: innermost outreach \[m\] (the derricking drive trips when
     /// the trolley moves beyond it).
     pub trolley_min_outreach_m: f64,
-    /// Outermost outreach [m].
+    /// Outermost outreach \[m\].
     pub trolley_max_outreach_m: f64,
 }
 
@@ -128,7 +128,7 @@ pub struct ResistanceParams {
     pub slewing_torque_nm: f64,
     /// Speed scale of the slewing friction regularisation [rad/s].
     pub slewing_speed_scale_rad_per_s: f64,
-    /// Trolley travel resistance W [N].
+    /// Trolley travel resistance W \[N\].
     pub trolley_force_n: f64,
     /// Speed scale of the trolley friction regularisation [m/s].
     pub trolley_speed_scale_m_per_s: f64,
@@ -158,21 +158,21 @@ pub struct DriveParams {
     /// 0.0687, paper). It is part of the crane's lumped drive inertia (I1 or I3); the mechanism
     /// behind the gear has I − u²·J_r. 0 puts all of I behind the gear, as the paper does.
     pub rotor_inertia_kgm2: f64,
-    /// Power scale [W] over which the efficiency switches between η (motoring) and 1/η
+    /// Power scale \[W\] over which the efficiency switches between η (motoring) and 1/η
     /// (power flowing back): e = (1 + a·s)/(1 − a·s), a = (η − 1)/(η + 1), s = tanh(P/P_s).
     pub efficiency_power_scale_w: f64,
     /// Holding brake torque capacity at the motor shaft [N·m].
     pub brake_torque_nm: f64,
     /// Speed scale of the brake's friction regularisation, at the motor shaft [rad/s].
     pub brake_speed_scale_rad_per_s: f64,
-    /// Delay from the inverter stopping (switched off or tripped) to the brake holding [s].
+    /// Delay from the inverter stopping (switched off or tripped) to the brake holding \[s\].
     pub brake_engage_delay_s: f64,
-    /// Delay from the inverter running to the brake open [s] (the drive runs against the
+    /// Delay from the inverter running to the brake open \[s\] (the drive runs against the
     /// closed brake meanwhile).
     pub brake_release_delay_s: f64,
     /// Encoder counts per motor revolution after quadrature (0 = ideal, no quantisation).
     pub encoder_counts_per_rev: u32,
-    /// Window of the encoder's speed estimate [s] (a whole number of control periods).
+    /// Window of the encoder's speed estimate \[s\] (a whole number of control periods).
     pub encoder_speed_window_s: f64,
     /// Induction motor circuit parameters (default: MTH 112-6 fitted from catalog data).
     pub motor: MotorParams,
@@ -233,11 +233,11 @@ pub struct InverterParams {
     /// Inverter model: "average" (the commanded voltage, limited, applied continuously) or
     /// "switching" (two-level PWM with a symmetric triangular carrier and dead time).
     pub model: InverterModel,
-    /// Switching model: carrier frequency f_c [Hz]; a whole multiple of the control rate
+    /// Switching model: carrier frequency f_c \[Hz\]; a whole multiple of the control rate
     /// 1/control-period-s (one duty-cycle update per carrier period, the first at the control
     /// boundary). Unused by the average model.
     pub carrier_frequency_hz: f64,
-    /// Switching model: dead time t_d per switching edge [s] (on-delay of the switch turning on;
+    /// Switching model: dead time t_d per switching edge \[s\] (on-delay of the switch turning on;
     /// the leg follows the freewheeling diode of the phase current meanwhile). 0..T_c/4.
     pub dead_time_s: f64,
     /// Switching model: update the duty cycles at the carrier's peak as well as at its valley
@@ -245,35 +245,35 @@ pub struct InverterParams {
     /// may then also be a whole multiple of half the control rate (a carrier period of two
     /// control periods: one update per control period, alternately at valley and peak).
     pub double_update: bool,
-    /// Nominal DC-link voltage [V]: the rectifier's no-load output and the link's initial
+    /// Nominal DC-link voltage \[V\]: the rectifier's no-load output and the link's initial
     /// voltage. The stator voltage vector is limited to |u| ≤ u_dc/√3 of the actual link
     /// voltage (linear space-vector modulation).
     pub dc_link_voltage_v: f64,
     /// Apply each command one control period late (models a controller's computation delay).
     pub one_period_delay: bool,
-    /// Over-current trip level: peak phase current |i1| [A] (latched fault). The default lets
+    /// Over-current trip level: peak phase current |i1| \[A\] (latched fault). The default lets
     /// the paper's direct-on-line inrush through.
     pub overcurrent_trip_a: f64,
-    /// Switching model: on-state threshold voltage V_T0 of a conducting switch (IGBT) [V]; its
+    /// Switching model: on-state threshold voltage V_T0 of a conducting switch (IGBT) \[V\]; its
     /// drop is V_T0 + r_T·|i|. The freewheeling diodes drop `dc-link.diode-forward-voltage-v`
     /// + r_D·|i| whenever they conduct (dead time or reverse current). 0 for an ideal switch.
     pub switch_threshold_v: f64,
-    /// Switching model: on-state slope resistance r_T of a conducting switch [Ω].
+    /// Switching model: on-state slope resistance r_T of a conducting switch \[Ω\].
     pub switch_resistance_ohm: f64,
-    /// Switching model: slope resistance r_D of a conducting freewheeling diode [Ω].
+    /// Switching model: slope resistance r_D of a conducting freewheeling diode \[Ω\].
     pub diode_resistance_ohm: f64,
-    /// Switching model: turn-on energy E_on of a switch [J] at `switching-energy-voltage-v` and
+    /// Switching model: turn-on energy E_on of a switch \[J\] at `switching-energy-voltage-v` and
     /// `switching-energy-current-a` (scaled linearly in link voltage and current), booked at
     /// every hard turn-on and taken from the DC link.
     pub turn_on_energy_j: f64,
-    /// Switching model: turn-off energy E_off of a switch [J] at the reference point.
+    /// Switching model: turn-off energy E_off of a switch \[J\] at the reference point.
     pub turn_off_energy_j: f64,
     /// Switching model: reverse-recovery energy E_rr of the diode a turning-on switch takes the
-    /// current from [J] at the reference point.
+    /// current from \[J\] at the reference point.
     pub recovery_energy_j: f64,
-    /// Reference link voltage of the switching energies [V] (the datasheet's test voltage).
+    /// Reference link voltage of the switching energies \[V\] (the datasheet's test voltage).
     pub switching_energy_voltage_v: f64,
-    /// Reference current of the switching energies [A] (the datasheet's test current).
+    /// Reference current of the switching energies \[A\] (the datasheet's test current).
     pub switching_energy_current_a: f64,
 }
 
@@ -303,7 +303,7 @@ impl Default for InverterParams {
 
 impl InverterParams {
     /// Largest stator voltage vector magnitude the inverter can apply at the nominal link
-    /// voltage [V].
+    /// voltage \[V\].
     pub fn voltage_limit(&self) -> f64 {
         self.dc_link_voltage_v / 3f64.sqrt()
     }
@@ -313,9 +313,9 @@ impl InverterParams {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct GridParams {
-    /// Line-to-line voltage, rms [V] (star winding: U_m = √2·U_line/√3).
+    /// Line-to-line voltage, rms \[V\] (star winding: U_m = √2·U_line/√3).
     pub line_voltage_v: f64,
-    /// Frequency [Hz].
+    /// Frequency \[Hz\].
     pub frequency_hz: f64,
     /// Phase sequence of the slewing motor: +1 or −1 (−1 reverses the motor).
     pub slewing_direction: f64,
@@ -335,7 +335,7 @@ impl Default for GridParams {
 }
 
 impl GridParams {
-    /// Phase voltage amplitude U_m [V].
+    /// Phase voltage amplitude U_m \[V\].
     pub fn amplitude(&self) -> f64 {
         // √(2/3)·U_LL: the same f64 expression as the SDK's `blocks::grid::phase_amplitude`.
         self.line_voltage_v * (2.0f64 / 3.0).sqrt()

@@ -55,14 +55,14 @@ pub struct DriveInput {
 pub struct StepInputs {
     /// Slewing and derricking drive inputs.
     pub drives: [DriveInput; 2],
-    /// Per DC link: rectifier source e_r [V] and chopper on.
+    /// Per DC link: rectifier source e_r \[V\] and chopper on.
     pub links: [(f64, bool); 2],
     /// External loads.
     pub disturbance: Disturbance,
 }
 
 impl StepInputs {
-    /// The inputs with every time-dependent voltage law evaluated at `t` [s]
+    /// The inputs with every time-dependent voltage law evaluated at `t` \[s\]
     /// ([`Waveform::frozen_at`]): what the derivative sees at `t`, bit for bit.
     #[inline(always)]
     pub fn frozen_at(&self, t: f64) -> StepInputs {
@@ -102,7 +102,7 @@ pub struct Model {
     pub links: [LinkCoefficients; 2],
     /// Link of each drive.
     pub link_of: [usize; 2],
-    /// Forward voltage of one diode [V].
+    /// Forward voltage of one diode \[V\].
     pub diode_forward_v: f64,
 }
 
@@ -112,11 +112,11 @@ struct Terminal {
     di1: Ab,
     dpsi2: Ab,
     diode_loss: f64,
-    /// Conduction loss of a running switching inverter's devices [W].
+    /// Conduction loss of a running switching inverter's devices \[W\].
     conduction_loss: f64,
-    /// Iron loss [W] (the iron conductance sits behind the inverter: none while it is off).
+    /// Iron loss \[W\] (the iron conductance sits behind the inverter: none while it is off).
     iron_loss: f64,
-    /// Current drawn from the DC link [A].
+    /// Current drawn from the DC link \[A\].
     link_current: f64,
 }
 
@@ -264,7 +264,7 @@ impl Model {
         }
     }
 
-    /// dy/dt of the whole plant at simulated time `t` [s] (the inverter outputs may depend on
+    /// dy/dt of the whole plant at simulated time `t` \[s\] (the inverter outputs may depend on
     /// it inside a step).
     #[inline(always)]
     pub fn derivative(&self, t: f64, y: &StateVector, inp: &StepInputs) -> StateVector {
@@ -354,7 +354,7 @@ impl Model {
         dy[idx::E_EXTERNAL] = pw.external;
     }
 
-    /// Energy stored in the plant [J]: kinetic, potential, magnetic, and in the DC links
+    /// Energy stored in the plant \[J\]: kinetic, potential, magnetic, and in the DC links
     /// (capacitors and supply line inductances).
     pub fn stored_energy(&self, y: &StateVector) -> f64 {
         let links: f64 = (0..2)
@@ -363,7 +363,7 @@ impl Model {
         self.machine_and_crane_energy(y) + links
     }
 
-    /// Kinetic, potential and magnetic energy [J].
+    /// Kinetic, potential and magnetic energy \[J\].
     fn machine_and_crane_energy(&self, y: &StateVector) -> f64 {
         let (q, v) = split(y);
         let magnetic: f64 = DriveId::ALL
@@ -414,14 +414,14 @@ pub struct Plant {
     step_index: u64,
     dt: f64,
     steps_per_period: u64,
-    /// Energy put in by discontinuous changes (a load picked up) [J].
+    /// Energy put in by discontinuous changes (a load picked up) \[J\].
     pub(super) jump_external_j: f64,
-    /// Energy lost in discontinuous changes (a phase opened under current) [J].
+    /// Energy lost in discontinuous changes (a phase opened under current) \[J\].
     pub(super) jump_dissipated_j: f64,
     /// Energy lost when a diode stops conducting within a step (a current set to zero at its
-    /// crossing: a freewheeling phase, the rectifier) [J].
+    /// crossing: a freewheeling phase, the rectifier) \[J\].
     pub(super) jump_diode_j: f64,
-    /// Switching energy of the switching inverters' commutations, taken from the DC links [J].
+    /// Switching energy of the switching inverters' commutations, taken from the DC links \[J\].
     pub(super) switching_loss_j: f64,
     /// Freewheeling-diode conduction of each drive (used while its inverter is off).
     conduction: [Conduction; 2],
@@ -461,7 +461,7 @@ fn brakes(p: &PlantParams) -> [BrakeTimer; 2] {
     [b(&p.slewing_drive), b(&p.derricking_drive)]
 }
 
-/// The rectifier source e_r [V] of a link whose no-load voltage is `u_nominal` [V].
+/// The rectifier source e_r \[V\] of a link whose no-load voltage is `u_nominal` \[V\].
 fn rectifier_source(p: &PlantParams, u_nominal: f64) -> f64 {
     u_nominal + 2.0 * p.dc_link.diode_forward_voltage_v
 }
@@ -573,18 +573,18 @@ impl Plant {
         self.step_index
     }
 
-    /// Simulated time [s] = step index × dt (no accumulated rounding).
+    /// Simulated time \[s\] = step index × dt (no accumulated rounding).
     pub fn time(&self) -> f64 {
         self.step_index as f64 * self.dt
     }
 
-    /// Simulated time [s] at the start of control period `period` (the same f64 as
+    /// Simulated time \[s\] at the start of control period `period` (the same f64 as
     /// [`Plant::time`] at that step).
     pub fn period_start_time(&self, period: u64) -> f64 {
         (period * self.steps_per_period) as f64 * self.dt
     }
 
-    /// Plant step [s].
+    /// Plant step \[s\].
     pub fn dt(&self) -> f64 {
         self.dt
     }
@@ -628,17 +628,17 @@ impl Plant {
         ]
     }
 
-    /// The DC-link voltage of a drive's link [V] (truth).
+    /// The DC-link voltage of a drive's link \[V\] (truth).
     pub fn dc_link_voltage(&self, d: DriveId) -> f64 {
         self.y[idx::U_DC + self.model.link_of[d.index()]]
     }
 
-    /// The rectifier (DC-side) current of a drive's link [A] (truth).
+    /// The rectifier (DC-side) current of a drive's link \[A\] (truth).
     pub fn rectifier_current(&self, d: DriveId) -> f64 {
         self.y[idx::I_RECT + self.model.link_of[d.index()]]
     }
 
-    /// The rectifier current of a drive's link, mean over the last control period [A].
+    /// The rectifier current of a drive's link, mean over the last control period \[A\].
     pub fn rectifier_mean_current(&self, d: DriveId) -> f64 {
         self.links[self.model.link_of[d.index()]].mean_current()
     }
@@ -667,7 +667,7 @@ impl Plant {
         self.brakes[d.index()].state()
     }
 
-    /// Force a drive's DC link to `v` [V] with the rectifier source set to hold it at no load
+    /// Force a drive's DC link to `v` \[V\] with the rectifier source set to hold it at no load
     /// (a supply sag, or its recovery); the change of the capacitor's energy is booked as
     /// external work.
     pub(super) fn force_dc_link(&mut self, d: DriveId, v: f64) {
@@ -938,14 +938,14 @@ impl Plant {
     }
 
     /// The largest peak-to-peak phase-current ripple within a carrier period since the start
-    /// [A]; 0 for the average-value inverter (it has none).
+    /// \[A\]; 0 for the average-value inverter (it has none).
     pub fn max_current_ripple(&self, d: DriveId) -> f64 {
         self.switching[d.index()]
             .as_ref()
             .map_or(0.0, |m| m.max_ripple())
     }
 
-    /// When the phase currents the state reports were sampled [s]: the current time for the
+    /// When the phase currents the state reports were sampled \[s\]: the current time for the
     /// average model; the last update instant of the switching model (the carrier valley that
     /// starts the carrier period containing the current time, or its peak with double update),
     /// where it samples. At a control boundary both are the current time.
@@ -962,14 +962,14 @@ impl Plant {
         self.diverged_at
     }
 
-    /// Terminal voltage applied to a drive's motor at the current state and time [V]; for a
+    /// Terminal voltage applied to a drive's motor at the current state and time \[V\]; for a
     /// running switching inverter the average over the carrier period in force (its duty cycles
     /// at the actual link voltage), not the instantaneous PWM vector.
     pub fn applied_voltage(&self, d: DriveId) -> Ab {
         self.terminal_now(d).0
     }
 
-    /// Terminal voltage [V] and electrical input power [W] of a drive's motor now, as the
+    /// Terminal voltage \[V\] and electrical input power \[W\] of a drive's motor now, as the
     /// derivative books them: (3/2)·u·i1 plus the iron loss while the inverter runs (none
     /// while it is off).
     pub fn terminal_now(&self, d: DriveId) -> (Ab, f64) {
@@ -980,12 +980,12 @@ impl Plant {
         (term.u, p)
     }
 
-    /// Energy the freewheeling and rectifier diodes lost in conduction stops [J].
+    /// Energy the freewheeling and rectifier diodes lost in conduction stops \[J\].
     pub fn diode_jump_loss(&self) -> f64 {
         self.jump_diode_j
     }
 
-    /// Switching energy of the switching inverters' commutations since the start [J] (their
+    /// Switching energy of the switching inverters' commutations since the start \[J\] (their
     /// conduction losses are the accumulator `idx::E_CONDUCTION`).
     pub fn switching_loss(&self) -> f64 {
         self.switching_loss_j
@@ -993,7 +993,7 @@ impl Plant {
 }
 
 /// The duty cycles of the stage output `out` for a carrier period (or half period) whose
-/// phasor is evaluated at `centre` [s], at link voltage `u_dc` [V] (duty cycles as sent; the
+/// phasor is evaluated at `centre` \[s\], at link voltage `u_dc` \[V\] (duty cycles as sent; the
 /// zero vector while off).
 fn reference_duty(out: StageOutput, centre: f64, u_dc: f64) -> [f64; 3] {
     match out {
@@ -1005,7 +1005,7 @@ fn reference_duty(out: StageOutput, centre: f64, u_dc: f64) -> [f64; 3] {
     }
 }
 
-/// Take the energy `e` [J] of a commutation from DC link `j`'s capacitor:
+/// Take the energy `e` \[J\] of a commutation from DC link `j`'s capacitor:
 /// ½C·(u'² − u²) = −e, at most down to 0 V (a shared link's mirror follows). Returns the energy
 /// taken.
 fn take_from_link(y: &mut StateVector, model: &Model, j: usize, e: f64) -> f64 {

@@ -38,7 +38,7 @@ impl Encoder {
         }
     }
 
-    /// Quantised angle [rad] of a true angle.
+    /// Quantised angle \[rad\] of a true angle.
     pub fn quantise(&self, angle: f64) -> f64 {
         if self.counts_per_rev == 0 {
             return angle;

@@ -54,23 +54,23 @@ pub struct Legs {
     /// 1 while the leg is on the positive rail (upper switch or upper diode), else 0.
     pub high: [f64; 3],
     /// Threshold part of the conducting device's drop, signed against the phase current
-    /// (−V for i_k > 0, +V for i_k < 0, 0 without current) [V].
+    /// (−V for i_k > 0, +V for i_k < 0, 0 without current) \[V\].
     pub drop_v: [f64; 3],
-    /// Slope resistance of the conducting device [Ω].
+    /// Slope resistance of the conducting device \[Ω\].
     pub drop_r: [f64; 3],
     /// Whether the conducting device is a diode (else the switch, or nothing without current).
     pub diode: [bool; 3],
 }
 
 impl Legs {
-    /// Leg voltages against the negative rail [V] with the phase currents `i` [A].
+    /// Leg voltages against the negative rail \[V\] with the phase currents `i` \[A\].
     #[inline(always)]
     pub fn leg_voltages(&self, u_dc: f64, i: [f64; 3]) -> [f64; 3] {
         std::array::from_fn(|k| self.high[k] * u_dc + self.drop_v[k] - self.drop_r[k] * i[k])
     }
 
     /// The stator voltage (amplitude-invariant Clarke of the leg voltages; their common mode
-    /// drops out of the isolated star) with the winding currents `i1` through the devices [V].
+    /// drops out of the isolated star) with the winding currents `i1` through the devices \[V\].
     #[inline(always)]
     pub fn voltage(&self, u_dc: f64, i1: Ab) -> Ab {
         let [a, b, c] = self.leg_voltages(u_dc, phase_currents(i1));
@@ -98,13 +98,13 @@ impl Legs {
 /// The semiconductors of a switching inverter: on-state drops and switching energies.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Devices {
-    /// Switch threshold V_T0 [V].
+    /// Switch threshold V_T0 \[V\].
     pub switch_v: f64,
-    /// Switch slope resistance r_T [Ω].
+    /// Switch slope resistance r_T \[Ω\].
     pub switch_r: f64,
-    /// Diode threshold V_f [V].
+    /// Diode threshold V_f \[V\].
     pub diode_v: f64,
-    /// Diode slope resistance r_D [Ω].
+    /// Diode slope resistance r_D \[Ω\].
     pub diode_r: f64,
     /// Energy of a hard turn-off (E_off) per volt of link and ampere of current [J/(V·A)].
     pub turn_off: f64,
@@ -114,7 +114,7 @@ pub struct Devices {
 }
 
 impl Devices {
-    /// The devices of inverter parameters `p`, with the diodes' forward voltage `diode_v` [V].
+    /// The devices of inverter parameters `p`, with the diodes' forward voltage `diode_v` \[V\].
     pub fn new(p: &InverterParams, diode_v: f64) -> Self {
         let per_va = 1.0 / (p.switching_energy_voltage_v * p.switching_energy_current_a);
         Self {
@@ -128,8 +128,8 @@ impl Devices {
     }
 }
 
-/// Duty cycles of min-max zero-sequence sinusoidal PWM for the αβ reference `u` [V] (already
-/// within u_dc/√3) at link voltage `u_dc` [V]: d_k = ½ + (u_k + u_0)/u_dc with
+/// Duty cycles of min-max zero-sequence sinusoidal PWM for the αβ reference `u` \[V\] (already
+/// within u_dc/√3) at link voltage `u_dc` \[V\]: d_k = ½ + (u_k + u_0)/u_dc with
 /// u_0 = −(max u_k + min u_k)/2, clipped to [0, 1] (rounding only). A link at or below zero
 /// gives the zero vector (all ½).
 #[inline(always)]
@@ -154,7 +154,7 @@ pub struct SwitchingModulator {
     /// Plant steps per group (m per control period, times 1 or 2).
     steps_per_group: u64,
     dt: f64,
-    /// Carrier period T [s].
+    /// Carrier period T \[s\].
     period: f64,
     dead_time: f64,
     /// Duty cycles updated at the peak as well as at the valley.
@@ -184,33 +184,33 @@ pub struct SwitchingModulator {
     acc_dc: f64,
     acc_i: Ab,
     acc_t: f64,
-    /// Phase currents at the sub-interval ends of the period in progress: times [s] and a, b, c
-    /// [A].
+    /// Phase currents at the sub-interval ends of the period in progress: times \[s\] and a, b, c
+    /// \[A\].
     sample_t: [f64; MAX_SAMPLES],
     sample_i: [[f64; 3]; MAX_SAMPLES],
     n_samples: usize,
     last: PeriodAverages,
-    /// Largest ripple of any phase over the run [A].
+    /// Largest ripple of any phase over the run \[A\].
     max_ripple: f64,
 }
 
 /// Averages over the last completed carrier period (diagnostics, tests).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PeriodAverages {
-    /// Start of that carrier period [s].
+    /// Start of that carrier period \[s\].
     pub start_s: f64,
     /// Its duty cycles (from the valley: the falling edges).
     pub duty: [f64; 3],
     /// Its duty cycles from the peak (the rising edges; `duty` without double update).
     pub duty_rise: [f64; 3],
-    /// Mean leg voltages against the negative rail [V].
+    /// Mean leg voltages against the negative rail \[V\].
     pub leg_v: [f64; 3],
-    /// Mean link voltage [V].
+    /// Mean link voltage \[V\].
     pub dc_link_v: f64,
-    /// Mean stator (winding) current, αβ [A] (trapezoid over each sub-interval between edges,
+    /// Mean stator (winding) current, αβ \[A\] (trapezoid over each sub-interval between edges,
     /// where the current is smooth and nearly linear).
     pub current_a: Ab,
-    /// Peak-to-peak current ripple of phases a, b, c [A]: the spread of the phase current
+    /// Peak-to-peak current ripple of phases a, b, c \[A\]: the spread of the phase current
     /// about the chord from its value at the period's start to its value at the end (which
     /// takes out the fundamental's slope), sampled at every edge, where the ripple turns.
     pub ripple_pp_a: [f64; 3],
@@ -223,8 +223,8 @@ const MAX_SAMPLES: usize = 64;
 impl SwitchingModulator {
     /// A modulator for an inverter with parameters `p` (validated: the carrier is a whole
     /// multiple of the control rate, or of half of it with double update), plant step `dt`
-    /// [s], `steps_per_period` plant steps per control period and freewheeling diode forward
-    /// voltage `diode_v` [V].
+    /// \[s\], `steps_per_period` plant steps per control period and freewheeling diode forward
+    /// voltage `diode_v` \[V\].
     pub fn new(p: &InverterParams, dt: f64, steps_per_period: u64, diode_v: f64) -> Self {
         let control_period = steps_per_period as f64 * dt;
         let half_periods = (2.0 * p.carrier_frequency_hz * control_period)
@@ -268,7 +268,7 @@ impl SwitchingModulator {
         }
     }
 
-    /// The largest peak-to-peak phase-current ripple of any carrier period so far [A].
+    /// The largest peak-to-peak phase-current ripple of any carrier period so far \[A\].
     pub fn max_ripple(&self) -> f64 {
         self.max_ripple
     }
@@ -303,12 +303,12 @@ impl SwitchingModulator {
         out
     }
 
-    /// Carrier period T [s].
+    /// Carrier period T \[s\].
     pub fn carrier_period(&self) -> f64 {
         self.period
     }
 
-    /// Start time of carrier period `k` [s]: bit-identical to the plant's step time where it
+    /// Start time of carrier period `k` \[s\]: bit-identical to the plant's step time where it
     /// coincides with a control-period boundary.
     #[inline(always)]
     pub fn carrier_start(&self, k: u64) -> f64 {
@@ -334,7 +334,7 @@ impl SwitchingModulator {
     }
 
     /// The last update instant (valley, or peak with double update) at or before plant step
-    /// `step`'s start time `t` [s]: where the currents are sampled.
+    /// `step`'s start time `t` \[s\]: where the currents are sampled.
     pub fn sample_time(&self, step: u64, t: f64) -> f64 {
         let valley = self.carrier_start(self.carrier_index_at_step(step));
         let peak = valley + 0.5 * self.period;
@@ -371,7 +371,7 @@ impl SwitchingModulator {
         self.prev_high = None;
     }
 
-    /// The switching energy of the commutations into the sub-interval with `legs` [J]: every
+    /// The switching energy of the commutations into the sub-interval with `legs` \[J\]: every
     /// leg whose rail changed since the previous sub-interval commutated its phase current
     /// `i1` (winding currents, αβ) at link voltage `u_dc`. A commutation onto a diode is a hard
     /// turn-off of the switch that carried the current (E_off); onto a switch, a hard turn-on
@@ -497,7 +497,7 @@ impl SwitchingModulator {
         self.cursor = 0;
     }
 
-    /// Start of the carrier period in progress [s].
+    /// Start of the carrier period in progress \[s\].
     pub fn period_start(&self) -> f64 {
         self.start
     }
@@ -529,7 +529,7 @@ impl SwitchingModulator {
         }
     }
 
-    /// The legs over the sub-interval whose midpoint is `mid` [s], with the winding currents
+    /// The legs over the sub-interval whose midpoint is `mid` \[s\], with the winding currents
     /// `i1` at its start choosing the conducting device of each leg: the diode of the phase
     /// current in dead time, else the gated switch or, for a current against it, its diode (a
     /// phase without current takes its ideal state and no drop).
@@ -571,8 +571,8 @@ impl SwitchingModulator {
         legs
     }
 
-    /// Book a sub-interval of length `h` [s] with `legs` at the mean link voltage `u_dc` [V]
-    /// and the mean winding current `i1` [A]; when it reaches the period end (within `eps`),
+    /// Book a sub-interval of length `h` \[s\] with `legs` at the mean link voltage `u_dc` \[V\]
+    /// and the mean winding current `i1` \[A\]; when it reaches the period end (within `eps`),
     /// close the period's averages.
     #[inline(always)]
     pub fn record(

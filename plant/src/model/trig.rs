@@ -10,7 +10,7 @@
 //! value, as glibc's is, but not always the same bits (`docs/model.md`, "Numerics"). Larger
 //! angles go to `f64::sin_cos`.
 
-/// Largest |x| [rad] answered by the polynomials.
+/// Largest |x| \[rad\] answered by the polynomials.
 pub const SMALL_ANGLE: f64 = 0.125;
 
 const S3: f64 = -1.0 / 6.0;

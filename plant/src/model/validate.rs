@@ -28,9 +28,9 @@ pub enum ParamError {
          simulation.dt-s = {dt_s}"
     )]
     ControlPeriodNotMultiple {
-        /// Control period [s].
+        /// Control period \[s\].
         control_period_s: f64,
-        /// Plant step [s].
+        /// Plant step \[s\].
         dt_s: f64,
     },
     /// The switching inverter's carrier is not synchronous with the control period.
@@ -44,12 +44,12 @@ pub enum ParamError {
     CarrierNotMultiple {
         /// `slewing-drive` or `derricking-drive`.
         drive: &'static str,
-        /// Carrier frequency [Hz].
+        /// Carrier frequency \[Hz\].
         carrier_frequency_hz: f64,
-        /// 1 / control period [Hz].
+        /// 1 / control period \[Hz\].
         control_rate_hz: f64,
         /// What the carrier must be a multiple of: the control rate, half of it with double
-        /// update [Hz].
+        /// update \[Hz\].
         multiple_of_hz: f64,
     },
     /// The step is too large for the fastest mode of the model.
@@ -58,9 +58,9 @@ pub enum ParamError {
          set by {limited_by}"
     )]
     StepTooLarge {
-        /// Plant step [s].
+        /// Plant step \[s\].
         dt_s: f64,
-        /// Largest stable step estimated [s].
+        /// Largest stable step estimated \[s\].
         max_stable_dt_s: f64,
         /// The mode that limits it.
         limited_by: String,

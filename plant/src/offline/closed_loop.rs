@@ -16,7 +16,7 @@ use std::time::Instant;
 /// Options of [`closed_loop`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClosedLoopOptions {
-    /// Simulated duration [s].
+    /// Simulated duration \[s\].
     pub duration_s: f64,
     /// A drive trips after this long without a valid command [s, simulated] (as `serve
     /// --command-timeout-ms`).

@@ -1,5 +1,5 @@
 //! Runs without a transport: the paper's direct-on-line start (`simulate`), any controller
-//! in-process ([`closed_loop`]) and the replay of a recorded server run ([`replay`]). All
+//! in-process ([`fn@closed_loop`]) and the replay of a recorded server run ([`fn@replay`]). All
 //! three drive the same per-period core as the server.
 
 mod closed_loop;
@@ -78,7 +78,7 @@ impl Controller for GridSource {
 /// Options of an offline run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OfflineOptions {
-    /// Simulated duration [s].
+    /// Simulated duration \[s\].
     pub duration_s: f64,
     /// CSV trace file, if any.
     pub trace: Option<PathBuf>,

@@ -29,7 +29,7 @@
 //! most 0.1 s of simulated time, at most [`MAX_FLUSH_PERIODS`] periods), when a chunk reaches
 //! [`MAX_CHUNK_ENTRIES`] entries, and at `finish`. A killed plant loses at most that much.
 //!
-//! **Reading** ([`read`]) returns the valid prefix: every chunk up to the first one that is
+//! **Reading** ([`fn@read`]) returns the valid prefix: every chunk up to the first one that is
 //! cut, has a bad tag, length, sequence number, checksum or entry. [`Recording::end`] says
 //! whether the record is complete (end frame present and matching, nothing after it) or
 //! where (byte offset, periods) and why it stops. Every length is bounded before anything is
@@ -55,7 +55,7 @@ pub const FORMAT_VERSION: u32 = 3;
 pub const ENTRY_BYTES: usize = 176;
 /// Bytes of the header before the parameters.
 pub const HEADER_FIXED_BYTES: usize = 24;
-/// Largest parameter section accepted [bytes].
+/// Largest parameter section accepted \[bytes\].
 pub const MAX_PARAMS_BYTES: u32 = 1 << 20;
 /// Bytes of a frame header: tag, length, sequence number, CRC32.
 pub const FRAME_HEADER_BYTES: usize = 16;
@@ -69,7 +69,7 @@ pub const END_PAYLOAD_BYTES: u32 = 16;
 pub const MAX_CHUNK_ENTRIES: u32 = 8192;
 /// Most periods between two chunks, whatever the control period.
 pub const MAX_FLUSH_PERIODS: u64 = 1000;
-/// Most simulated time between two chunks [s].
+/// Most simulated time between two chunks \[s\].
 pub const FLUSH_SIM_S: f64 = 0.1;
 
 /// A record entry: a control request applied at a period's start, or a period's command.
@@ -127,7 +127,7 @@ impl Recording {
             .count() as u64
     }
 
-    /// Simulated time covered by `entries` [s].
+    /// Simulated time covered by `entries` \[s\].
     pub fn duration_s(&self) -> f64 {
         self.periods() as f64 * self.params.simulation.control_period_s
     }

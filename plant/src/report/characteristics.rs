@@ -11,38 +11,38 @@ use serde::{Deserialize, Serialize};
 /// One sample of what Table 1 is computed from.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Sample {
-    /// Sway along the boom [rad].
+    /// Sway along the boom \[rad\].
     pub sway_along_rad: f64,
-    /// Sway perpendicular to the boom [rad].
+    /// Sway perpendicular to the boom \[rad\].
     pub sway_perpendicular_rad: f64,
-    /// Rope elongation rβ − z [m].
+    /// Rope elongation rβ − z \[m\].
     pub rope_elongation_m: f64,
-    /// Tower (slewing drive) twist α − φ [rad].
+    /// Tower (slewing drive) twist α − φ \[rad\].
     pub tower_twist_rad: f64,
     /// Derricking motor torque [N·m].
     pub derrick_torque_nm: f64,
     /// Slewing motor torque [N·m].
     pub slew_torque_nm: f64,
-    /// Rope force [N].
+    /// Rope force \[N\].
     pub rope_force_n: f64,
     /// Tower torque [N·m].
     pub tower_torque_nm: f64,
-    /// Derricking motor electrical power [W].
+    /// Derricking motor electrical power \[W\].
     pub derrick_power_w: f64,
-    /// Slewing motor electrical power [W].
+    /// Slewing motor electrical power \[W\].
     pub slew_power_w: f64,
 }
 
 /// Table 1 of the paper, as this model computes it.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Characteristics {
-    /// Amplitude of the sway along the boom [rad].
+    /// Amplitude of the sway along the boom \[rad\].
     pub sway_along_boom_amplitude_rad: f64,
-    /// Amplitude of the sway perpendicular to the boom [rad].
+    /// Amplitude of the sway perpendicular to the boom \[rad\].
     pub sway_perpendicular_amplitude_rad: f64,
-    /// Amplitude of the rope's elastic elongation [m].
+    /// Amplitude of the rope's elastic elongation \[m\].
     pub rope_elastic_amplitude_m: f64,
-    /// Amplitude of the tower's elastic twist [rad].
+    /// Amplitude of the tower's elastic twist \[rad\].
     pub tower_elastic_amplitude_rad: f64,
     /// Max |torque| of the derricking motor [N·m].
     pub derrick_motor_torque_max_nm: f64,
@@ -52,17 +52,17 @@ pub struct Characteristics {
     pub derrick_motor_torque_rms_nm: f64,
     /// RMS torque of the slewing motor [N·m].
     pub slew_motor_torque_rms_nm: f64,
-    /// Max |rope force| [N].
+    /// Max |rope force| \[N\].
     pub rope_force_max_n: f64,
-    /// RMS rope force [N].
+    /// RMS rope force \[N\].
     pub rope_force_rms_n: f64,
     /// Max |tower torque| [N·m].
     pub tower_torque_max_nm: f64,
     /// RMS tower torque [N·m].
     pub tower_torque_rms_nm: f64,
-    /// Max electrical input power of the derricking motor [W].
+    /// Max electrical input power of the derricking motor \[W\].
     pub derrick_power_max_w: f64,
-    /// Max electrical input power of the slewing motor [W].
+    /// Max electrical input power of the slewing motor \[W\].
     pub slew_power_max_w: f64,
 }
 

@@ -9,7 +9,7 @@ pub use characteristics::{Characteristics, CharacteristicsAccumulator, Sample};
 use crate::model::{DriveId, EnergyBalance, Plant};
 use serde::{Deserialize, Serialize};
 
-/// Energy section of a report [J].
+/// Energy section of a report \[J\].
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct EnergyReport {
     /// Electrical energy drawn from the supply by the rectifiers.
@@ -63,20 +63,20 @@ impl From<EnergyBalance> for EnergyReport {
 /// The JSON report of an offline or HIL run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunReport {
-    /// Simulated duration [s].
+    /// Simulated duration \[s\].
     pub duration_s: f64,
-    /// Plant step [s].
+    /// Plant step \[s\].
     pub dt_s: f64,
     /// Plant steps taken.
     pub steps: u64,
-    /// Wall-clock time of the run [s].
+    /// Wall-clock time of the run \[s\].
     pub wall_s: f64,
     /// Table 1.
     pub characteristics: Characteristics,
     /// Energy balance.
     pub energy: EnergyReport,
     /// Largest peak-to-peak phase-current ripple within a carrier period, slewing and
-    /// derricking drive [A] (switching inverter, docs/model.md §7.6; 0 for the average-value
+    /// derricking drive \[A\] (switching inverter, docs/model.md §7.6; 0 for the average-value
     /// inverter).
     #[serde(default)]
     pub current_ripple_pp_a: [f64; 2],

@@ -21,7 +21,7 @@ pub struct RuntimeOptions {
     /// A drive trips after this long without a valid command [s of simulated time; in real
     /// time that is wall time].
     pub command_timeout_s: f64,
-    /// Stop after this simulated time [s]; `None` runs until the adapter stops.
+    /// Stop after this simulated time \[s\]; `None` runs until the adapter stops.
     pub duration_s: Option<f64>,
     /// Trace of the run.
     pub trace: Option<TraceRecorder>,
@@ -60,7 +60,7 @@ pub enum RuntimeError {
         "the plant state became non-finite at t = {time_s} s (step {step}); the run was stopped"
     )]
     Diverged {
-        /// Simulated time [s].
+        /// Simulated time \[s\].
         time_s: f64,
         /// Plant step.
         step: u64,

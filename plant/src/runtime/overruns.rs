@@ -49,7 +49,7 @@ pub enum OverrunCause {
     WaitedForCommand,
 }
 
-/// The three shares of a period [ns]; they add up to end − deadline.
+/// The three shares of a period \[ns\]; they add up to end − deadline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PeriodShares {
     /// Wake-up lateness (the operating system).

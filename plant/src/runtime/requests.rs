@@ -11,20 +11,20 @@ use crane_controller_sdk::wire::ControlRequest;
 /// Bounds of the values a request may carry: what the fixed step integrates and a drive's
 /// sensors can physically report. Documented in docs/protocol.md (control service).
 pub mod bounds {
-    /// Largest load mass [kg] (100 t; the paper's crane carries 5 t).
+    /// Largest load mass \[kg\] (100 t; the paper's crane carries 5 t).
     pub const LOAD_MASS_KG: f64 = 1e5;
     /// Largest wind torque on the slewing part [N·m].
     pub const WIND_TORQUE_NM: f64 = 1e7;
-    /// Largest wind force on the load, radial or tangential [N].
+    /// Largest wind force on the load, radial or tangential \[N\].
     pub const WIND_FORCE_N: f64 = 1e6;
-    /// Largest DC-link voltage [V] (a low-voltage drive).
+    /// Largest DC-link voltage \[V\] (a low-voltage drive).
     pub const DC_LINK_V: f64 = 2000.0;
-    /// Largest encoder angle noise σ [rad] (one revolution).
+    /// Largest encoder angle noise σ \[rad\] (one revolution).
     pub const ENCODER_SIGMA_RAD: f64 = std::f64::consts::TAU;
-    /// Largest current-sensor offset [A] (far beyond any over-current trip of these drives).
+    /// Largest current-sensor offset \[A\] (far beyond any over-current trip of these drives).
     pub const CURRENT_OFFSET_A: f64 = 1000.0;
     /// How far ahead of the plant's time a request may be scheduled when the run has no end
-    /// [s] (about 11.6 days of simulated time).
+    /// \[s\] (about 11.6 days of simulated time).
     pub const SCHEDULE_AHEAD_S: f64 = 1e6;
 }
 
@@ -37,17 +37,17 @@ pub enum Request {
     Resume,
     /// Back to the initial state at period 0.
     Reset,
-    /// The load mass becomes this [kg].
+    /// The load mass becomes this \[kg\].
     LoadMass(f64),
     /// Wind on the slewing part and the load (zeros end it).
     Wind(Disturbance),
     /// Inverter phase a of a drive opens (`true`) or is restored.
     PhaseLoss(DriveId, bool),
-    /// The DC-link voltage of a drive becomes this [V].
+    /// The DC-link voltage of a drive becomes this \[V\].
     DcLink(DriveId, f64),
     /// The encoder of a drive.
     Encoder(DriveId, EncoderHealth),
-    /// Offsets of a drive's phase a and b current sensors [A].
+    /// Offsets of a drive's phase a and b current sensors \[A\].
     CurrentOffset(DriveId, [f64; 2]),
     /// Every injected fault cleared.
     ClearFaults,
@@ -69,7 +69,7 @@ pub enum CancelTarget {
 pub enum When {
     /// At the next control-period boundary.
     Now,
-    /// At the first control-period boundary at or after this simulated time [s].
+    /// At the first control-period boundary at or after this simulated time \[s\].
     At(f64),
 }
 
@@ -104,9 +104,9 @@ pub enum RequestError {
     /// The time is after the end of the run (or too far ahead of an endless one).
     #[error("at = {at_s} s is after the last time this run reaches ({last_s} s)")]
     BeyondRun {
-        /// The time asked for [s].
+        /// The time asked for \[s\].
         at_s: f64,
-        /// The latest time allowed [s].
+        /// The latest time allowed \[s\].
         last_s: f64,
     },
     /// The schedule of timed requests is full (cancel some first).

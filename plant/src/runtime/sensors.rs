@@ -18,7 +18,7 @@ pub enum EncoderHealth {
     Ok,
     /// Frozen at its last reading (speed reads 0).
     Frozen,
-    /// Gaussian angle noise of this standard deviation [rad].
+    /// Gaussian angle noise of this standard deviation \[rad\].
     Noisy(f64),
 }
 
@@ -27,7 +27,7 @@ pub enum EncoderHealth {
 pub struct SensorFaults {
     /// Encoder health.
     pub encoder: EncoderHealth,
-    /// Offsets of the phase a and b current sensors [A] (phase c is computed as −a − b, as in
+    /// Offsets of the phase a and b current sensors \[A\] (phase c is computed as −a − b, as in
     /// a drive with two current sensors).
     pub current_offset: [f64; 2],
 }
@@ -102,7 +102,7 @@ impl Sensors {
         self.faults[d.index()].encoder = health;
     }
 
-    /// Set the current-sensor offsets of a drive (phases a and b) [A].
+    /// Set the current-sensor offsets of a drive (phases a and b) \[A\].
     pub fn set_current_offset(&mut self, d: DriveId, amps: [f64; 2]) {
         self.faults[d.index()].current_offset = amps;
     }

@@ -14,7 +14,7 @@ use std::time::Duration;
 /// Round trips the forecast looks at.
 pub const RECENT: usize = 32;
 
-/// The longest polling stretch per round trip [ns]; after it the plant sleeps on the command
+/// The longest polling stretch per round trip \[ns\]; after it the plant sleeps on the command
 /// event again.
 pub const POLL_STRETCH_NS: u64 = 300_000;
 
@@ -60,7 +60,7 @@ impl AnswerForecast {
         self.recorded = 0;
     }
 
-    /// When to start polling for the answer to a state published at `published_ns` [ns]: the
+    /// When to start polling for the answer to a state published at `published_ns` \[ns\]: the
     /// margin before the fastest recent round trip; `None` until [`RECENT`] were recorded (no
     /// forecast yet: sleep on the event alone).
     pub fn poll_from(&self, published_ns: u64) -> Option<u64> {

@@ -12,15 +12,15 @@ use hdrhistogram::Histogram;
 use std::time::Duration;
 
 /// How often the waiting plant refreshes connections (late subscribers get the current state)
-/// and answers control requests [ns].
+/// and answers control requests \[ns\].
 const HOUSEKEEPING_NS: u64 = 5_000_000;
 
-/// Housekeeping waits until a round trip is this old [ns]: a controller that answers
+/// Housekeeping waits until a round trip is this old \[ns\]: a controller that answers
 /// promptly never waits behind it (the pass due then runs after the period instead).
 pub const HOUSEKEEPING_IN_WAIT_AFTER_NS: u64 = 100_000;
 
 /// A wait longer than this looks at the controller's liveness (listing nodes costs tens of
-/// µs, so a controller answering in time never pays for it) [ns].
+/// µs, so a controller answering in time never pays for it) \[ns\].
 const LIVENESS_AFTER_NS: u64 = 5_000_000;
 
 /// Round trips of the first periods (connection set-up, cold caches) are not recorded.
@@ -67,12 +67,12 @@ pub struct LockstepOptions {
     /// Also trip when a live controller takes longer than this to answer one state [wall
     /// time]; `None` (the default) never does.
     pub stall_timeout: Option<Duration>,
-    /// Housekeeping inside a wait only after it lasted this long [ns]
+    /// Housekeeping inside a wait only after it lasted this long \[ns\]
     /// ([`HOUSEKEEPING_IN_WAIT_AFTER_NS`]; 0: as soon as due, inside the round trip, as before
     /// 2026-12-16 — kept for the benchmark's before/after).
     pub housekeeping_in_wait_after_ns: u64,
     /// With [`WaitKind::Event`]: sleep on the event until this long before the expected
-    /// answer, then poll ([`super::answer_poll`]) [ns]; `None` sleeps until the notification.
+    /// answer, then poll (`serve --wait event --poll-margin-us`) \[ns\]; `None` sleeps until the notification.
     pub poll_margin_ns: Option<u64>,
 }
 
@@ -93,7 +93,7 @@ fn housekeep(l: &mut Link, orphaned: bool, round_trip: &mut RoundTrips) -> Resul
 }
 
 /// The deadline of an orphaned period whose state went out at `published_at`, given the
-/// `deadline` its pacing set (one control period after the previous one's) [ns]. Normally
+/// `deadline` its pacing set (one control period after the previous one's) \[ns\]. Normally
 /// that deadline is most of a period away and stands. When it is less than half a period
 /// away (the previous period's close and a housekeeping pass ran past it: listing nodes,
 /// cleaning dead ones, can take tens of ms on a loaded machine), the period gets a whole

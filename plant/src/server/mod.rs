@@ -55,7 +55,7 @@ pub struct ServeOptions {
     pub clock: ClockKind,
     /// Wait mode.
     pub wait: WaitKind,
-    /// Stop after this simulated time [s]; `None` runs until Ctrl-C / SIGTERM.
+    /// Stop after this simulated time \[s\]; `None` runs until Ctrl-C / SIGTERM.
     pub duration_s: Option<f64>,
     /// A drive trips when it had no valid command for this long [simulated time, which is
     /// wall time in real time].
@@ -71,7 +71,7 @@ pub struct ServeOptions {
     pub record: Option<PathBuf>,
     /// Real-time options.
     pub realtime: RealtimeOptions,
-    /// Lockstep: housekeeping inside a wait only after it lasted this long [ns].
+    /// Lockstep: housekeeping inside a wait only after it lasted this long \[ns\].
     pub housekeeping_in_wait_after_ns: u64,
     /// Lockstep with [`WaitKind::Event`]: sleep on the command event until this long before
     /// the answer expected from the recent round trips, then poll for it; `None` (the default)

@@ -28,7 +28,7 @@ pub enum MissedPeriods {
 pub struct RealtimeOptions {
     /// Fraction of the control period the plant waits for the command of that period.
     pub command_window: f64,
-    /// Busy-wait this long before each deadline [ns] (sleep before that): the spin margin of
+    /// Busy-wait this long before each deadline \[ns\] (sleep before that): the spin margin of
     /// `serve --spin-margin-us`. At least the control period: the loop never sleeps (one core
     /// busy); smaller: a hybrid wait that leaves the core to others until the margin.
     pub spin_ns: u64,
@@ -50,7 +50,7 @@ impl Default for RealtimeOptions {
 
 /// Timing of a real-time run.
 pub struct RealtimeStats {
-    /// Wake-up latency behind each period's deadline [ns].
+    /// Wake-up latency behind each period's deadline \[ns\].
     pub wakeup_latency_ns: Histogram<u64>,
     /// Periods run.
     pub periods: u64,

@@ -13,20 +13,20 @@ pub struct ServeReport {
     pub clock: ClockKind,
     /// Wait mode.
     pub wait: WaitKind,
-    /// Lockstep, event wait: `serve --poll-margin-us`, if set [µs].
+    /// Lockstep, event wait: `serve --poll-margin-us`, if set \[µs\].
     pub poll_margin_us: Option<f64>,
     /// Table 1 and energy of the run (as `simulate` reports them).
     #[serde(flatten)]
     pub run: RunReport,
     /// Command and timing counters (as published in the state).
     pub counters: CountersReport,
-    /// Real-time only: wake-up latency behind the deadlines [ns].
+    /// Real-time only: wake-up latency behind the deadlines \[ns\].
     pub wakeup_latency_ns: Option<LatencyReport>,
-    /// Lockstep only: publish of a state to receipt of its command [ns].
+    /// Lockstep only: publish of a state to receipt of its command \[ns\].
     pub round_trip_ns: Option<LatencyReport>,
-    /// Lockstep only: the round trip's phases, split at the controller's send stamp [ns].
+    /// Lockstep only: the round trip's phases, split at the controller's send stamp \[ns\].
     pub round_trip_phases: Option<PhasesReport>,
-    /// CPU time (user + system) the plant process used during the run [s]; compare with
+    /// CPU time (user + system) the plant process used during the run \[s\]; compare with
     /// `wall_s` (1 core fully busy = `wall_s`).
     pub cpu_s: f64,
     /// Involuntary context switches of the plant process during the run: how often the
@@ -39,7 +39,7 @@ pub struct ServeReport {
     pub stopped_by: Option<String>,
 }
 
-/// Percentiles of a latency [ns].
+/// Percentiles of a latency \[ns\].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct LatencyReport {
     /// Median.
@@ -70,7 +70,7 @@ impl LatencyReport {
     }
 }
 
-/// The phases of the lockstep round trip [ns].
+/// The phases of the lockstep round trip \[ns\].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct PhasesReport {
     /// Publish of the state to the controller's send stamp of its command (transport out,

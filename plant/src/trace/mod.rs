@@ -1,6 +1,6 @@
 //! Decimated CSV traces of state and commands. The header names every column with its unit in
 //! brackets, e.g. `time[s]`. Rows are fixed-size arrays of numbers, written by a background
-//! thread so that recording never stalls a real-time loop ([`write`]), and read back by name
+//! thread so that recording never stalls a real-time loop ([`mod@write`]), and read back by name
 //! ([`read`]).
 //!
 //! Every column is declared once, below: its name is a constant in [`col`], its position in

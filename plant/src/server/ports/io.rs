@@ -21,7 +21,7 @@ impl PlantPorts {
     }
 
     /// Publish a state stamped with its send time and, in event mode, notify. Returns the
-    /// stamp [ns].
+    /// stamp \[ns\].
     #[inline]
     pub fn publish_state(&self, state: &PlantState) -> Result<u64, PortsError> {
         let s = self
