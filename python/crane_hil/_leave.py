@@ -117,13 +117,17 @@ def _any_node(config: Any) -> bool:
         return True
 
 
-def _in_use(instance: str, root: Optional[str]) -> bool:
-    """`_any_node` on the instance's config; a name or root that has none counts as in use."""
+def _any_node_but_dead(config: Any) -> bool:
+    """Whether a node that is not dead is listed on the instance; a listing that fails counts
+    as in use. A dead node (a killed process) is not somebody still there: `remove_unused`
+    removes what it left, under the lock (Rust `any_node_but_dead`)."""
+    import iceoryx2 as iox2
+
     try:
-        config = instance_config(instance, root)
+        nodes = iox2.Node.list(iox2.ServiceType.Ipc, config)
     except Exception:
         return True
-    return _any_node(config)
+    return any(not isinstance(n, iox2.NodeState.Dead) for n in nodes)
 
 
 def _clean_dead_nodes(config: Any) -> None:
@@ -188,17 +192,10 @@ def leave(instance: str, root: Optional[str] = None) -> None:
     """Leave the instance as a client that may be the last one out (after its ports and node
     are released): see the module documentation. Never raises."""
     try:
-        if not os.path.exists(instance_root(instance, root)):
-            return
-        # A process killed on the instance (a plant, another client) left a dead node, which
-        # would keep the instance "in use" until the next plant starts: remove what it left
-        # first, as iceoryx2 does without a lock whenever a node is created.
-        try:
-            _clean_dead_nodes(instance_config(instance, root))
-        except Exception:
-            pass
-        # Cheap check first: somebody is still there.
-        if _in_use(instance, root):
+        config = instance_config(instance, root)
+        # Cheap checks first: nothing to remove, or somebody is still there (a dead node, left
+        # by a killed process, is not: it would keep the instance until the next plant start).
+        if not os.path.exists(instance_root(instance, root)) or _any_node_but_dead(config):
             return
         # Busy: a plant holds the lock (then a node is listed again at once), or another
         # process leaving at the same moment, which may have looked while our node was still
@@ -209,7 +206,7 @@ def leave(instance: str, root: Optional[str] = None) -> None:
             lock = InstanceLock.try_take(path)
             if lock is not None:
                 break
-            if time.monotonic() >= deadline or _in_use(instance, root):
+            if time.monotonic() >= deadline or _any_node_but_dead(config):
                 return
             time.sleep(0.002)
         try:

@@ -45,6 +45,21 @@ fn any_node(config: &Config) -> bool {
     any || listed.is_err()
 }
 
+/// Whether a node that is not dead (alive, inaccessible, undefined) is listed on the instance;
+/// an unreadable list counts as in use. A dead node (a killed process) is not somebody still
+/// there: [`remove_unused`] removes what it left, under the lock.
+fn any_node_but_dead(config: &Config) -> bool {
+    let mut any = false;
+    let listed = Node::<ipc::Service>::list(config, |state| {
+        if matches!(state, NodeState::Dead(_)) {
+            return CallbackProgression::Continue;
+        }
+        any = true;
+        CallbackProgression::Stop
+    });
+    any || listed.is_err()
+}
+
 /// Remove `dir` and the directories below it when they hold no file; true when `dir` is gone.
 fn remove_empty_dirs(dir: &Path) -> bool {
     if let Ok(entries) = std::fs::read_dir(dir) {
@@ -90,18 +105,14 @@ pub fn leave(root: Option<&Path>, instance: &str, held: Option<InstanceLock>) {
         Some(lock) => lock,
         None => {
             let dir = wire::instance_root_in(root, instance);
-            if !Path::new(&dir).exists() {
+            let Ok(config) = wire::instance_config_in(root, instance) else {
                 return;
-            }
-            // A process killed on the instance (a plant, another client) left a dead node,
-            // which would keep the instance "in use" until the next plant starts: remove what
-            // it left first, as iceoryx2 does without a lock whenever a node is created.
-            if let Ok(config) = wire::instance_config_in(root, instance) {
-                super::clean_dead_nodes(&config);
-            }
-            let in_use = || wire::instance_config_in(root, instance).map_or(true, |c| any_node(&c));
-            // Cheap check first: somebody is still there.
-            if in_use() {
+            };
+            // Cheap checks first: nothing to remove, or somebody is still there (a dead node,
+            // left by a killed process, is not: it would keep the instance until the next
+            // plant start).
+            let in_use = || any_node_but_dead(&config);
+            if !Path::new(&dir).exists() || in_use() {
                 return;
             }
             // Busy: a plant holds the lock (then a node is listed again at once), or another

@@ -26,7 +26,7 @@ const LIVENESS_AFTER_NS: u64 = 5_000_000;
 /// Round trips of the first periods (connection set-up, cold caches) are not recorded.
 pub const ROUND_TRIP_WARMUP: u64 = 1000;
 
-/// `--wait spin`: after this long without the answer [ns], the poll yields its core between
+/// `--wait spin`: after this long without the answer \[ns\], the poll yields its core between
 /// looks. An answer normally comes within microseconds; one that has not come by then is
 /// waiting for a core (a machine with more busy processes than cores, as a loaded CI runner),
 /// and a poll that never yields holds its core for the scheduler's whole time slice, so that
